@@ -1,0 +1,26 @@
+"""``dome bench``: benchmarks that print ratios against a peer measured in the same run."""
+
+from __future__ import annotations
+
+import importlib
+
+# verb -> (module, help); each module has ``add_arguments(parser)`` and ``run(args) -> dict``.
+BENCHES = {
+    "brdf": ("skin_model.bench.brdf", "BRDF fit against per-lumitexel SciPy SLSQP"),
+}
+
+
+def register(nouns) -> None:
+    parser = nouns.add_parser("bench", help="benchmarks with ratios against a peer")
+    verbs = parser.add_subparsers(dest="verb", metavar="VERB")
+    verbs.required = True
+    for verb, (module, text) in BENCHES.items():
+        sub = verbs.add_parser(verb, help=text)
+        importlib.import_module(module).add_arguments(sub)
+        sub.set_defaults(handler=_runner(module))
+
+
+def _runner(module: str):
+    def handler(args):
+        return importlib.import_module(module).run(args)
+    return handler
