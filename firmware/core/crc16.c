@@ -1,0 +1,18 @@
+/* Bitwise CRC: 64-byte frames at 1 Mbaud leave plenty of time, and a table
+ * would cost 512 bytes of flash for nothing. */
+#include "crc16.h"
+
+uint16_t crc16_update(uint16_t crc, const uint8_t *data, size_t n)
+{
+    for (size_t i = 0; i < n; i++) {
+        crc ^= (uint16_t)data[i] << 8;
+        for (int b = 0; b < 8; b++)
+            crc = (crc & 0x8000u) ? (uint16_t)((crc << 1) ^ 0x1021u) : (uint16_t)(crc << 1);
+    }
+    return crc;
+}
+
+uint16_t crc16_ccitt(const uint8_t *data, size_t n)
+{
+    return crc16_update(CRC16_INIT, data, n);
+}

@@ -1,0 +1,133 @@
+#include "safety.h"
+
+#include "command.h"
+#include "fw.h"
+#include "hal.h"
+#include "ledbank.h"
+#include "proto_gen.h"
+#include "sequencer.h"
+
+static struct {
+    uint8_t reason;           /* REASON_NONE while not latched */
+    int hb_armed;
+    uint64_t hb_last;         /* tick of the last heartbeat */
+    uint16_t hb_timeout_ms;
+} s;
+
+void safety_init(void)
+{
+    s.reason = REASON_NONE;
+    s.hb_armed = 0;
+    s.hb_last = 0;
+    s.hb_timeout_ms = FW_HEARTBEAT_TIMEOUT_MS;
+}
+
+int safety_latched(void)
+{
+    return s.reason != REASON_NONE;
+}
+
+uint8_t safety_reason(void)
+{
+    return s.reason;
+}
+
+int safety_heartbeat_armed(void)
+{
+    return s.hb_armed;
+}
+
+uint16_t safety_heartbeat_timeout_ms(void)
+{
+    return s.hb_timeout_ms;
+}
+
+void safety_shutdown(uint64_t now, uint8_t reason)
+{
+    if (safety_latched() || reason == REASON_NONE)
+        return;
+    s.reason = reason;
+    /* Outputs first, report second: a full link must not delay the dark. */
+    sequencer_stop(now);
+    ledbank_off(now);
+    hal_trace_shutdown(now, proto_reason_name(reason));
+    uint8_t buf[MSG_SHUTDOWN_LEN];
+    struct msg_shutdown m = {.reason = reason};
+    command_send_async(buf, msg_encode_shutdown(buf, &m));
+}
+
+static uint64_t heartbeat_expiry(void)
+{
+    return s.hb_last + (uint64_t)s.hb_timeout_ms * 1000u;
+}
+
+void safety_poll(uint64_t now)
+{
+    if (hal_estop_active())
+        safety_shutdown(now, REASON_ESTOP);
+    if (s.hb_armed && now > heartbeat_expiry())
+        safety_shutdown(now, REASON_HEARTBEAT_LOST);
+    /* The timer-side cut: plans cannot ask for a longer on-time, so this
+     * fires only if the sequencer missed its own LED-off. */
+    if (ledbank_active() >= 0 && now - ledbank_on_tick() > FW_MAX_LED_ON_US)
+        safety_shutdown(now, REASON_LED_ON_TIME);
+}
+
+uint64_t safety_deadline(void)
+{
+    uint64_t d = FW_NO_DEADLINE;
+    if (s.hb_armed && !safety_latched())
+        d = heartbeat_expiry() + 1;
+    if (ledbank_active() >= 0) {
+        uint64_t cut = ledbank_on_tick() + FW_MAX_LED_ON_US + 1;
+        d = cut < d ? cut : d;
+    }
+    return d;
+}
+
+/* ---- commands */
+
+int handle_heartbeat(const struct cmd_heartbeat *a, struct fw_reply *r)
+{
+    (void)r;
+    if (a->timeout_ms != 0) {
+        if (a->timeout_ms < FW_MIN_HEARTBEAT_TIMEOUT_MS ||
+            a->timeout_ms > FW_HEARTBEAT_TIMEOUT_MS)
+            return ERR_BAD_ARGUMENT;
+        s.hb_timeout_ms = a->timeout_ms;
+    }
+    s.hb_armed = 1;
+    s.hb_last = hal_ticks();
+    return 0;
+}
+
+int handle_emergency_stop(struct fw_reply *r)
+{
+    (void)r;
+    safety_shutdown(hal_ticks(), REASON_HOST_REQUEST);
+    return 0;
+}
+
+static int cause_present(uint64_t now)
+{
+    switch (s.reason) {
+    case REASON_HEARTBEAT_LOST:
+        return !s.hb_armed || now > heartbeat_expiry();
+    case REASON_ESTOP:
+        return hal_estop_active();
+    default:
+        /* The others are events, not states: outputs are already off. */
+        return 0;
+    }
+}
+
+int handle_clear_shutdown(struct fw_reply *r)
+{
+    (void)r;
+    if (!safety_latched())
+        return ERR_NOT_SHUTDOWN;
+    if (cause_present(hal_ticks()))
+        return ERR_CAUSE_PRESENT;
+    s.reason = REASON_NONE;
+    return 0;
+}

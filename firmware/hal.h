@@ -1,0 +1,39 @@
+/* The hardware the portable core needs, and nothing more.
+ *
+ * Each port (native POSIX process, stm32f4) implements these.  The core
+ * calls them from one thread of control (the main loop); the port feeds
+ * received bytes in with fw_rx() and runs fw_poll() at fw_next_deadline().
+ */
+#ifndef FACEDOME_HAL_H
+#define FACEDOME_HAL_H
+
+#include <stddef.h>
+#include <stdint.h>
+
+/* Monotonic clock, 1 MHz (FW_TICK_HZ), never wraps in practice (64 bit). */
+uint64_t hal_ticks(void);
+
+/* Drive one LED channel (0..FW_N_LEDS-1) at level (0 = off).  The core
+ * guarantees that at most one channel is non-zero at any time. */
+void hal_set_led(uint8_t channel, uint8_t level);
+
+/* Drive all camera trigger lines at once: bit i high = line i asserted. */
+void hal_set_triggers(uint16_t mask);
+
+/* Queue bytes to the host.  May drop them when the link is full: the host
+ * retransmits commands, and async reports carry their own step numbers. */
+void hal_write(const uint8_t *data, size_t n);
+
+/* Why the controller last reset (RESET_* in proto_gen.h). */
+uint8_t hal_reset_cause(void);
+
+/* Non-zero while the emergency-stop input is asserted. */
+int hal_estop_active(void);
+
+/* Pin-event trace hooks, called right after the pin changed, with the tick
+ * it changed at.  Ports without a trace make them empty. */
+void hal_trace_led(uint64_t tick, uint8_t channel, uint8_t level);
+void hal_trace_triggers(uint64_t tick, uint16_t mask, int rising);
+void hal_trace_shutdown(uint64_t tick, const char *reason_name);
+
+#endif

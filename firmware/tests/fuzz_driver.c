@@ -1,0 +1,93 @@
+/* A bounded stand-in for libFuzzer where clang is not available: inputs are
+ * valid command frames (the ones that could light LEDs), spliced, bit-
+ * flipped, truncated and mixed with noise, from a fixed seed so a failure
+ * reproduces.  Usage: fuzz_rx ITERATIONS */
+#include <stdint.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+
+#include "fake_hal.h"
+#include "frame.h"
+#include "proto_gen.h"
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+static uint32_t rng = 0x12345678u;
+
+static uint32_t next(void)
+{
+    rng ^= rng << 13;
+    rng ^= rng >> 17;
+    rng ^= rng << 5;
+    return rng;
+}
+
+/* heartbeat, a step, plan_start soon: the sequence that lights an LED,
+ * as one clean byte stream. */
+static size_t seed_stream(uint8_t *out)
+{
+    uint8_t hb[3] = {CMD_HEARTBEAT, 0, 0};
+    uint8_t step[19] = {CMD_PLAN_STEP, 0, 0, (uint8_t)(next() % 150), 200};
+    uint32_t settle = next() % 50000u, exposure = 1u + next() % 200000u;
+    uint32_t period = settle + exposure + 1000u;
+    period = (period < 33334u ? 33334u : period) + next() % 10000u;
+    uint32_t v[3] = {settle, exposure, period};
+    for (int i = 0; i < 3; i++)
+        for (int b = 0; b < 4; b++)
+            step[5 + 4 * i + b] = (uint8_t)(v[i] >> (8 * b));
+    step[17] = (uint8_t)next();
+    uint8_t start[9] = {CMD_PLAN_START};
+    uint64_t t = 1000000u + 1000u + next() % 50000u;
+    for (int b = 0; b < 8; b++)
+        start[1 + b] = (uint8_t)(t >> (8 * b));
+    size_t n = 0;
+    n += frame_encode(out + n, 0, hb, sizeof(hb));
+    n += frame_encode(out + n, 1, step, sizeof(step));
+    n += frame_encode(out + n, 2, start, sizeof(start));
+    return n;
+}
+
+/* Cuts a stream into fuzz_rx.c chunks: [len-1 | time << 5][len bytes]. */
+static size_t chunked(uint8_t *out, const uint8_t *in, size_t n)
+{
+    size_t o = 0;
+    for (size_t i = 0; i < n;) {
+        size_t len = 1 + next() % 32;
+        if (len > n - i)
+            len = n - i;
+        out[o++] = (uint8_t)((len - 1) | ((next() % 2) << 5));
+        memcpy(out + o, in + i, len);
+        o += len;
+        i += len;
+    }
+    return o;
+}
+
+int main(int argc, char **argv)
+{
+    long iters = argc > 1 ? atol(argv[1]) : 10000;
+    static uint8_t buf[4096];
+    long lit = 0;
+    for (long it = 0; it < iters; it++) {
+        uint8_t stream[256];
+        size_t n = chunked(buf, stream, seed_stream(stream));
+        int mutations = (int)(next() % 8);
+        for (int m = 0; m < mutations; m++) {
+            switch (next() % 4) {
+            case 0: buf[next() % n] ^= (uint8_t)(1u << (next() % 8)); break;
+            case 1: buf[next() % n] = (uint8_t)next(); break;
+            case 2: n -= next() % (n / 2 + 1); break;
+            default:
+                for (int k = (int)(next() % 64); k > 0 && n < sizeof(buf); k--)
+                    buf[n++] = (uint8_t)next();
+            }
+        }
+        LLVMFuzzerTestOneInput(buf, n);
+        lit += fake_count('L') > 0;
+    }
+    /* Report how many inputs got as far as lighting an LED: a driver that
+     * never gets there tests only the parser. */
+    printf("fuzz_rx: %ld inputs (%ld lit an LED), invariants held\n", iters, lit);
+    return 0;
+}
