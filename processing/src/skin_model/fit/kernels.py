@@ -1,0 +1,316 @@
+"""numba kernels of the specular fit: Eq. 14 as a one-dimensional search.
+
+Every geometric factor of Eqs. 11-13 is independent of the lobe parameters,
+and ``rho_s`` enters linearly. Writing one sample ``k`` of a lumitexel as::
+
+    y_k = fs_k cos(theta_i,k)                            (measured, Eq. 14)
+    fsM_k cos(theta_i,k) = rho_s * A_k * s(lam) * exp(-lam q_k)
+
+with ``lam = 1/m^2, s = 1/m^2, A = P cos_i, q = tan^2 delta`` (Torrance-
+Sparrow, Eqs. 12-13) or ``lam = n, s = n + 2, A = cos_i / (2 pi),
+q = -log cos delta`` (Blinn-Phong, Eq. 11), the weighted sum of squares of
+Eq. 14 is, with ``e_k = exp(-lam (q_k - q_min))``::
+
+    S(rho_s, lam) = Syy - 2 rho' Sya + rho'^2 Saa,
+    Sya = sum w A y e,   Saa = sum w A^2 e^2,   rho' = rho_s s exp(-lam q_min).
+
+For fixed ``lam`` the minimum over ``rho_s >= 0`` is closed form
+(``rho' = max(Sya, 0) / Saa``) and leaves ``Syy - max(Sya, 0)^2 / Saa``, so
+only ``x = log m`` (or ``log n``) is searched: a coarse grid over the bounds,
+then a safeguarded Newton ascent of ``G = log(Sya^2 / Saa)`` (analytic first
+and second derivatives from the same exponentials) inside the two grid cells
+around the best node, started at the vertex of the parabola through the
+three nodes. The shift by ``q_min`` makes every ``e_k <= 1`` (no overflow
+at ``m = 0.01`` or ``n = 10^4``). The sums use the vectorisable
+:func:`~skin_model.fit.fast_exp.exp_neg`; before the Newton search, samples
+with ``lam (q_k - q_min) > EXP_CUTOFF = 64`` everywhere in the bracket
+(``e_k < 1.6e-28``) are dropped from the working set.
+
+References
+----------
+.. [Weyrich 2006] T. Weyrich et al., "Analysis of Human Faces using a
+   Measurement-Based Skin Reflectance Model", ACM TOG 25(3), 2006.
+.. [Ngan 2005] A. Ngan, F. Durand, W. Matusik, "Experimental analysis of
+   BRDF models", EGSR 2005.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit, prange
+
+from ..brdf.blinn_phong import bp_exponent_base
+from ..brdf.geometry import local_cosines
+from ..brdf.torrance_sparrow import ts_factors
+from .fast_exp import FAST, Z_MAX, exp_neg
+from .result import FitStatus
+
+MODEL_TS = 0
+MODEL_BP = 1
+EXP_CUTOFF = Z_MAX
+_FITTED = int(FitStatus.FITTED)
+_TOO_FEW_SAMPLES = int(FitStatus.TOO_FEW_SAMPLES)
+_NO_HIGHLIGHT = int(FitStatus.NO_HIGHLIGHT)
+_ILL_CONDITIONED = int(FitStatus.ILL_CONDITIONED)
+
+
+@njit(cache=True)
+def sample_terms(model, n, wi, wo, i, k, eta, cos_max):
+    """``(A, q, cos_i)`` of sample ``k`` of lumitexel ``i``; ``A = 0`` if Eq. 14 gives it weight 0."""
+    # scalar indexing: array views per sample would triple the cost of this step
+    cos_i, cos_o, cos_d, cos_h = local_cosines(n[i, 0], n[i, 1], n[i, 2], wi[i, k, 0], wi[i, k, 1],
+                                               wi[i, k, 2], wo[i, k, 0], wo[i, k, 1], wo[i, k, 2])
+    # Weyrich 2006, Eq. 14: w = 0 for theta_i or theta_o beyond the cut-off
+    if cos_i < cos_max or cos_o < cos_max:
+        return 0.0, 0.0, cos_i
+    if model == MODEL_TS:
+        p, t = ts_factors(cos_i, cos_o, cos_d, cos_h, eta)  # Eqs. 12-13
+        return p * cos_i, t, cos_i
+    q = bp_exponent_base(cos_i, cos_o, cos_d)  # Eq. 11
+    return cos_i / (2.0 * math.pi), q, cos_i
+
+
+@njit(cache=True)
+def lam_of(model, x):
+    """Exponent scale ``lam`` for the search variable ``x`` (log m or log n)."""
+    return math.exp(-2.0 * x) if model == MODEL_TS else math.exp(x)
+
+
+@njit(cache=True)
+def log_scale(model, x):
+    """``log s``: ``s = 1/m^2`` (Eq. 13) or ``s = n + 2`` (Eq. 11)."""
+    return -2.0 * x if model == MODEL_TS else math.log(math.exp(x) + 2.0)
+
+
+@njit(cache=True, fastmath=FAST)
+def sums(model, u, v, q, count, x):
+    """``(Sya, Saa)`` at ``x`` over the first ``count`` samples; ``u = A y``, ``v = A^2``."""
+    lam = lam_of(model, x)
+    s_ya = 0.0
+    s_aa = 0.0
+    for k in range(count):  # branch-free, so that LLVM vectorises exp_neg
+        e = exp_neg(lam * q[k])
+        s_ya += u[k] * e
+        s_aa += v[k] * e * e
+    return s_ya, s_aa
+
+
+@njit(cache=True)
+def objective(model, u, v, q, count, x):
+    """``-max(Sya, 0)^2 / Saa``: Eq. 14's sum of squares minus ``Syy``."""
+    s_ya, s_aa = sums(model, u, v, q, count, x)
+    if s_ya <= 0.0 or s_aa <= 0.0:
+        return 0.0
+    return -s_ya * s_ya / s_aa
+
+
+@njit(cache=True, fastmath=FAST)
+def log_gain(model, u, v, q, count, x):
+    """``G = log(Sya^2 / Saa)`` and its first two derivatives in ``x``.
+
+    ``G`` is what the closed-form ``rho_s`` removes from Eq. 14's sum of
+    squares (in log form); it is maximised. Returns ``(G, dG, d2G, ok)``
+    with ``ok = False`` where ``Sya <= 0`` (no positive lobe at ``x``).
+    """
+    lam = lam_of(model, x)
+    s0 = 0.0  # sum u e
+    s1 = 0.0  # sum u q e
+    s2 = 0.0  # sum u q^2 e
+    t0 = 0.0  # sum v e^2
+    t1 = 0.0  # sum v q e^2
+    t2 = 0.0  # sum v q^2 e^2
+    for k in range(count):
+        qk = q[k]
+        e = exp_neg(lam * qk)
+        ue = u[k] * e
+        ve = v[k] * e * e
+        s0 += ue
+        s1 += ue * qk
+        s2 += ue * qk * qk
+        t0 += ve
+        t1 += ve * qk
+        t2 += ve * qk * qk
+    if s0 <= 0.0 or t0 <= 0.0:
+        return 0.0, 0.0, 0.0, False
+    # derivatives in lam: dSya = -s1, d2Sya = s2, dSaa = -2 t1, d2Saa = 4 t2
+    g_l = -2.0 * s1 / s0 + 2.0 * t1 / t0
+    g_ll = 2.0 * (s2 / s0 - (s1 / s0) ** 2) - (4.0 * t2 / t0 - (2.0 * t1 / t0) ** 2)
+    # chain rule to x: lam = exp(-2x) (TS) or exp(x) (BP)
+    if model == MODEL_TS:
+        l_x, l_xx = -2.0 * lam, 4.0 * lam
+    else:
+        l_x, l_xx = lam, lam
+    g = 2.0 * math.log(s0) - math.log(t0)
+    return g, g_l * l_x, g_ll * l_x * l_x + g_l * l_xx, True
+
+
+@njit(cache=True)
+def newton(model, u, v, q, count, x, a, b, xtol, maxiter):
+    """Safeguarded Newton ascent of :func:`log_gain` in ``[a, b]`` from ``x``.
+
+    ``x`` must have ``Sya > 0`` (the best grid node does). Each step is a
+    Newton step where ``G`` is concave and inside the bracket, else a
+    bisection towards the uphill side; the bracket shrinks every step.
+    """
+    x_good = x
+    for _ in range(maxiter):
+        g, d1, d2, ok = log_gain(model, u, v, q, count, x)
+        if not ok:  # stepped out of the positive lobe: back off towards the last good point
+            if abs(x - x_good) < xtol:
+                return x_good
+            x = 0.5 * (x + x_good)
+            continue
+        x_good = x
+        if d1 > 0.0:
+            a = x
+        else:
+            b = x
+        x_new = x - d1 / d2 if d2 < 0.0 else 0.5 * (a + b)
+        if not a < x_new < b:
+            x_new = 0.5 * (a + b)
+        if abs(x_new - x) < xtol or b - a < xtol:
+            return x_new
+        x = x_new
+    return x_good
+
+
+@njit(cache=True)
+def search(model, u, v, q, count, x_lo, x_hi, n_grid, xtol):
+    """Grid, then a local search over ``[x_lo, x_hi]``.
+
+    Returns ``(x, Sya, Saa, at_bound)``; ``Sya <= 0`` means no positive lobe
+    anywhere on the grid. Reorders the first ``count`` entries of ``u, v, q``.
+    """
+    step = (x_hi - x_lo) / (n_grid - 1)
+    f_grid = np.empty(n_grid)
+    j_best = 0
+    for j in range(n_grid):
+        f_grid[j] = objective(model, u, v, q, count, x_lo + j * step)
+        if f_grid[j] < f_grid[j_best]:
+            j_best = j
+    f_best = f_grid[j_best]
+    x_grid = x_lo + j_best * step
+    if f_best >= 0.0:
+        s_ya, s_aa = sums(model, u, v, q, count, x_grid)
+        return x_grid, s_ya, s_aa, False
+    a = x_lo + max(j_best - 1, 0) * step
+    b = x_lo + min(j_best + 1, n_grid - 1) * step
+    # The local search only needs the samples that matter somewhere in [a, b]:
+    # the smallest lam in the bracket bounds every other sample's exponent.
+    lam_min = min(lam_of(model, a), lam_of(model, b))
+    kept = 0
+    for k in range(count):
+        if lam_min * q[k] <= EXP_CUTOFF:
+            u[kept] = u[k]
+            v[kept] = v[k]
+            q[kept] = q[k]
+            kept += 1
+    x_start = x_grid
+    if 0 < j_best < n_grid - 1 and f_grid[j_best - 1] < 0.0 and f_grid[j_best + 1] < 0.0:
+        # vertex of the parabola through log(-f) at the three nodes
+        g_m = math.log(-f_grid[j_best - 1])
+        g_0 = math.log(-f_best)
+        g_p = math.log(-f_grid[j_best + 1])
+        curv = g_m - 2.0 * g_0 + g_p
+        if curv < 0.0:
+            x_start = x_grid + 0.5 * step * (g_m - g_p) / curv
+    x = newton(model, u, v, q, kept, x_start, a, b, xtol, 50)
+    s_ya, s_aa = sums(model, u, v, q, kept, x)
+    if not (s_ya > 0.0 and -s_ya * s_ya / s_aa <= f_best):  # never worse than the grid
+        x = x_grid
+        s_ya, s_aa = sums(model, u, v, q, kept, x)
+    at_bound = (x - x_lo) < 2.0 * xtol or (x_hi - x) < 2.0 * xtol
+    return x, s_ya, s_aa, at_bound
+
+
+@njit(parallel=True, cache=True)
+def fit_lumitexels(model, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_grid, xtol,
+                   min_samples, min_explained, rho_s, shape, rms, status, n_used):
+    """Fit every lumitexel in parallel; writes the five output arrays of shape (V,)."""
+    n_vert, n_samp = fs.shape
+    for i in prange(n_vert):
+        u = np.empty(n_samp)
+        v = np.empty(n_samp)
+        q = np.empty(n_samp)
+        count = 0
+        s_yy = 0.0
+        q_min = np.inf
+        for k in range(n_samp):
+            f_k = fs[i, k]
+            if not math.isfinite(f_k):
+                continue  # missing sample
+            a_k, q_k, cos_i = sample_terms(model, n, wi, wo, i, k, eta, cos_max)
+            if a_k <= 0.0:
+                continue
+            y_k = f_k * cos_i  # Weyrich 2006, Eq. 14: residual on fs cos(theta_i)
+            u[count] = a_k * y_k
+            v[count] = a_k * a_k
+            q[count] = q_k
+            s_yy += y_k * y_k
+            q_min = min(q_min, q_k)
+            count += 1
+        n_used[i] = count
+        if count < min_samples:
+            rho_s[i] = np.nan
+            shape[i] = np.nan
+            rms[i] = np.nan
+            status[i] = _TOO_FEW_SAMPLES
+            continue
+        for k in range(count):
+            q[k] -= q_min
+        x, s_ya, s_aa, at_bound = search(model, u, v, q, count, x_lo, x_hi, n_grid, xtol)
+        if s_ya <= 0.0 or s_aa <= 0.0 or s_yy <= 0.0:
+            rho_s[i] = 0.0
+            shape[i] = np.nan
+            rms[i] = math.sqrt(s_yy / count)
+            status[i] = _NO_HIGHLIGHT
+            continue
+        explained = s_ya * s_ya / s_aa
+        rms[i] = math.sqrt(max(s_yy - explained, 0.0) / count)
+        # closed-form rho_s, undoing the q_min shift and the scale s
+        log_rho = math.log(s_ya / s_aa) - log_scale(model, x) + lam_of(model, x) * q_min
+        rho_s[i] = math.exp(min(log_rho, 700.0))
+        shape[i] = math.exp(x)  # m or n
+        if at_bound or log_rho > 700.0:
+            status[i] = _ILL_CONDITIONED
+        elif explained < min_explained * s_yy:
+            status[i] = _NO_HIGHLIGHT
+        else:
+            status[i] = _FITTED
+
+
+@njit(parallel=True, cache=True)
+def prepare_samples(model, n, wi, wo, fs, eta, cos_max, u, v, q):
+    """Per-sample ``u = A y``, ``v = A^2``, ``q`` of shape (V, K); ``v = 0`` for unused samples."""
+    n_vert, n_samp = fs.shape
+    for i in prange(n_vert):
+        for k in range(n_samp):
+            f_k = fs[i, k]
+            u[i, k] = 0.0
+            v[i, k] = 0.0
+            q[i, k] = 0.0
+            if math.isfinite(f_k):
+                a_k, q_k, cos_i = sample_terms(model, n, wi, wo, i, k, eta, cos_max)
+                if a_k > 0.0:
+                    u[i, k] = a_k * f_k * cos_i
+                    v[i, k] = a_k * a_k
+                    q[i, k] = q_k
+
+
+@njit(parallel=True, cache=True, fastmath=FAST)
+def sums_all(model, u, v, q, q_min, x):
+    """``(Sya, Saa)`` over all lumitexels (uniform fit), shifted by ``q_min``.
+
+    Unused samples carry ``u = v = 0`` (and a finite ``q``), so they add nothing.
+    """
+    lam = lam_of(model, x)
+    s_ya = 0.0
+    s_aa = 0.0
+    for i in prange(u.shape[0]):
+        for k in range(u.shape[1]):
+            e = exp_neg(lam * (q[i, k] - q_min))
+            s_ya += u[i, k] * e
+            s_aa += v[i, k] * e * e
+    return s_ya, s_aa
