@@ -12,10 +12,12 @@ from __future__ import annotations
 import argparse
 import importlib
 import json
+import os
 import sys
 from importlib.metadata import entry_points
 
-from dome_host.errors import DomeError, EXIT_USAGE
+from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError
+from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
 BUILTIN_NOUNS = ("bench", "process")
@@ -37,6 +39,15 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _save_traceback() -> str:
+    import tempfile
+    import traceback
+    fd, path = tempfile.mkstemp(prefix="dome-error-", suffix=".txt")
+    with os.fdopen(fd, "w") as fh:
+        traceback.print_exc(file=fh)
+    return path
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -52,9 +63,21 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             print(json.dumps({"ok": False, "error": err.message, "code": err.code}))
         return err.code
+    except ProcessingError as err:
+        print(f"dome: {err}", file=sys.stderr)
+        print("  nothing was written; earlier results are kept", file=sys.stderr)
+        if args.json:
+            print(json.dumps({"ok": False, "error": str(err), "code": EXIT_DATA}))
+        return EXIT_DATA
     except KeyboardInterrupt:
-        print("dome: interrupted", file=sys.stderr)
+        print("dome: interrupted; what was already stored is kept", file=sys.stderr)
         return 130
+    except Exception as exc:      # a bug, not an operator error: keep the evidence, say where
+        log = _save_traceback()
+        print(f"dome: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        print(f"  the full traceback is in {log}; please file it with the session folder",
+              file=sys.stderr)
+        return EXIT_INTERNAL
     if args.json and result is not None:
         print(json.dumps(result, default=float))
     return 0

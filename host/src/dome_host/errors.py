@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 EXIT_OK = 0
+EXIT_INTERNAL = 1      # a bug: the traceback is saved to a file
 EXIT_USAGE = 2
 EXIT_DATA = 3          # bad input data (session, mesh, calibration file)
 EXIT_HARDWARE = 10     # a device did not answer or answered wrongly

@@ -10,5 +10,7 @@ def register(nouns) -> None:
 
 
 def _process(args):
-    from dome_host.pipeline import process_session
-    return process_session(args.session)
+    from skin_model.pipeline.process import process_session
+    summary = process_session(args.session, progress=print)
+    print(f"results in {summary['output']}")
+    return summary

@@ -1,0 +1,1 @@
+"""Device protocols and their drivers: one small protocol class per kind of device."""

@@ -1,0 +1,1 @@
+"""Capture sessions: plans, the capture engine that matches frames, the repair pass."""

@@ -1,0 +1,28 @@
+"""The session manifest (``session.json``): what processing needs to know of a capture."""
+
+from __future__ import annotations
+
+import platform
+from importlib.metadata import version
+
+from dome_host.session.plan import CapturePlan
+
+
+def session_manifest(plan: CapturePlan, cameras: dict, identity, calibration: dict,
+                     operator: str = "", purpose: str = "subject") -> dict:
+    """``cameras`` maps name -> CameraInfo; ``identity`` is the controller's identify reply."""
+    return {
+        "purpose": purpose,
+        "operator": operator,
+        "plan": plan.to_json(),
+        "steps": [{"index": m.index, "led": m.led, "exposure_index": m.exposure_index,
+                   "exposure_us": m.exposure_us} for m in plan.meanings()],
+        "cameras": {name: {"serial": info.serial, "width": info.width, "height": info.height,
+                           "channels": info.channels, "bit_depth": info.bit_depth,
+                           "black_level": info.black_level, "saturation": info.saturation}
+                    for name, info in cameras.items()},
+        "controller": {"protocol_version": identity.protocol_version,
+                       "schema_hash": f"{identity.schema_hash:08x}"},
+        "calibration": calibration,
+        "versions": {"dome_host": version("dome-host"), "python": platform.python_version()},
+    }

@@ -1,0 +1,88 @@
+"""A capture plan as the technician states it, and the controller steps it becomes.
+
+Two HDR orders (Weyrich 2006, Section 5: "immediately repeating the capture
+sequence with two different exposure settings"):
+
+* ``two_pass``: all LEDs at the short exposure, then all at the long one, as
+  the paper does;
+* ``interleaved``: short then long for each LED back to back, which halves the
+  subject motion between the two exposures that are merged into one HDR pixel.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+from dome_host.errors import UsageError
+from dome_host.mcu.plan import PlanStep
+
+NO_LED = 255
+
+
+@dataclass(frozen=True)
+class StepMeaning:
+    """What a controller step is for: which LED, which exposure, which HDR slot."""
+
+    index: int
+    led: int
+    exposure_index: int
+    exposure_us: int
+
+
+@dataclass(frozen=True)
+class CapturePlan:
+    leds: tuple[int, ...]
+    exposures_us: tuple[int, ...]
+    trigger_lines: dict = field(default_factory=dict)   # camera name -> trigger line 0..15
+    order: str = "two_pass"
+    settle_us: int = 2_000
+    frame_period_us: int = 83_334          # 12 fps, the paper's cameras
+    level: int = 255
+
+    def validate(self) -> None:
+        if not self.leds:
+            raise UsageError("the plan lights no LED")
+        if len(set(self.leds)) != len(self.leds):
+            raise UsageError("the plan lights an LED twice in one pass")
+        if any(not 0 <= led < 150 for led in self.leds):
+            raise UsageError("LED channels run from 0 to 149")
+        if not self.exposures_us or any(e <= 0 for e in self.exposures_us):
+            raise UsageError("the plan needs at least one positive exposure")
+        if not self.trigger_lines:
+            raise UsageError("the plan triggers no camera")
+        lines = list(self.trigger_lines.values())
+        if len(set(lines)) != len(lines) or any(not 0 <= ln < 16 for ln in lines):
+            raise UsageError("each camera needs its own trigger line, 0 to 15")
+        if self.order not in ("two_pass", "interleaved"):
+            raise UsageError(f"unknown HDR order {self.order!r}; use two_pass or interleaved")
+        longest = max(self.exposures_us) + self.settle_us
+        if longest >= self.frame_period_us:
+            raise UsageError(
+                f"settle + longest exposure ({longest} us) does not fit the frame period "
+                f"({self.frame_period_us} us)")
+
+    @property
+    def trigger_mask(self) -> int:
+        mask = 0
+        for line in self.trigger_lines.values():
+            mask |= 1 << line
+        return mask
+
+    def meanings(self) -> list[StepMeaning]:
+        if self.order == "two_pass":
+            pairs = [(led, e) for e in range(len(self.exposures_us)) for led in self.leds]
+        else:
+            pairs = [(led, e) for led in self.leds for e in range(len(self.exposures_us))]
+        return [StepMeaning(i, led, e, self.exposures_us[e]) for i, (led, e) in enumerate(pairs)]
+
+    def controller_steps(self, meanings: list[StepMeaning] | None = None) -> list[PlanStep]:
+        meanings = self.meanings() if meanings is None else meanings
+        return [PlanStep(led=m.led, level=self.level, settle_us=self.settle_us,
+                         exposure_us=m.exposure_us, period_us=self.frame_period_us,
+                         trigger_mask=self.trigger_mask) for m in meanings]
+
+    def to_json(self) -> dict:
+        return {"leds": list(self.leds), "exposures_us": list(self.exposures_us),
+                "trigger_lines": dict(self.trigger_lines), "order": self.order,
+                "settle_us": self.settle_us, "frame_period_us": self.frame_period_us,
+                "level": self.level}

@@ -1,0 +1,43 @@
+import pytest
+
+from dome_host.errors import UsageError
+from dome_host.session.plan import CapturePlan
+
+
+def plan(**kw):
+    base = dict(leds=(3, 1, 7), exposures_us=(4000, 16000), trigger_lines={"a": 0, "b": 2})
+    base.update(kw)
+    return CapturePlan(**base)
+
+
+def test_two_pass_repeats_the_whole_led_sequence_per_exposure():
+    m = plan().meanings()
+    assert [(s.led, s.exposure_us) for s in m] == [
+        (3, 4000), (1, 4000), (7, 4000), (3, 16000), (1, 16000), (7, 16000)]
+    assert [s.index for s in m] == list(range(6))
+
+
+def test_interleaved_puts_both_exposures_of_an_led_back_to_back():
+    m = plan(order="interleaved").meanings()
+    assert [(s.led, s.exposure_index) for s in m] == [(3, 0), (3, 1), (1, 0), (1, 1), (7, 0), (7, 1)]
+
+
+def test_controller_steps_fire_every_camera_line():
+    steps = plan().controller_steps()
+    assert all(s.trigger_mask == 0b101 for s in steps)
+    assert [s.exposure_us for s in steps] == [4000] * 3 + [16000] * 3
+
+
+@pytest.mark.parametrize("kw, words", [
+    (dict(leds=()), "no LED"),
+    (dict(leds=(1, 1)), "twice"),
+    (dict(leds=(150,)), "0 to 149"),
+    (dict(exposures_us=(0,)), "positive"),
+    (dict(trigger_lines={}), "no camera"),
+    (dict(trigger_lines={"a": 1, "b": 1}), "own trigger line"),
+    (dict(order="random"), "HDR order"),
+    (dict(exposures_us=(90_000,)), "frame period"),
+])
+def test_bad_plans_say_what_is_wrong(kw, words):
+    with pytest.raises(UsageError, match=words):
+        plan(**kw).validate()
