@@ -1,0 +1,1 @@
+"""Reading the session store and calibration files (documented formats, no daemon)."""

@@ -1,0 +1,73 @@
+"""A captured session as processing sees it: manifest, raw frames, ledger.
+
+Processing reads the store's files directly (``docs/data-formats.md``) and
+never talks to the acquisition daemon.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import zarr
+from skin_model.errors import SessionDataError
+
+
+@dataclass
+class Session:
+    path: Path
+    manifest: dict
+    ledger: list
+
+    @classmethod
+    def open(cls, path) -> "Session":
+        path = Path(path)
+        try:
+            manifest = json.loads((path / "session.json").read_text())
+        except FileNotFoundError as exc:
+            raise SessionDataError(f"{path} is not a session folder (no session.json)") from exc
+        ledger = []
+        ledger_path = path / "events.jsonl"
+        if ledger_path.exists():
+            ledger = [json.loads(x) for x in ledger_path.read_text().splitlines() if x.strip()]
+        return cls(path, manifest, ledger)
+
+    @property
+    def cameras(self) -> list[str]:
+        return list(self.manifest["cameras"])
+
+    @property
+    def steps(self) -> list[dict]:
+        return self.manifest["steps"]
+
+    def stored(self) -> set[tuple[str, int]]:
+        """(camera, step) pairs whose frame the ledger says is in the store."""
+        return {(e["camera"], e["step"]) for e in self.ledger if e.get("status") == "ok"}
+
+    def missing(self) -> list[tuple[str, int]]:
+        have = self.stored()
+        return [(c, s["index"]) for c in self.cameras for s in self.steps if (c, s["index"]) not in have]
+
+    def frames(self, camera: str) -> zarr.Array:
+        return zarr.open_group(str(self.path / "raw.zarr"), mode="r")[camera]
+
+    def exposure_stack(self, camera: str, led: int) -> tuple[np.ndarray, np.ndarray]:
+        """Raw frames (E, H, W, C) of one LED at every exposure, and exposures (E,) in s.
+
+        Frames the ledger does not mark stored are left out; an LED with no
+        stored frame at all raises :class:`SessionDataError`.
+        """
+        have = self.stored()
+        arr = self.frames(camera)
+        sel = [s for s in self.steps if s["led"] == led and (camera, s["index"]) in have]
+        if not sel:
+            raise SessionDataError(f"camera {camera} has no stored frame of LED {led}")
+        sel.sort(key=lambda s: s["exposure_us"])
+        frames = np.stack([arr[s["index"]] for s in sel])
+        return frames, np.array([s["exposure_us"] * 1e-6 for s in sel])
+
+    @property
+    def leds(self) -> list[int]:
+        return sorted({s["led"] for s in self.steps})

@@ -1,0 +1,1 @@
+"""The processing stages driven by ``dome process``: HDR -> lumitexels -> albedo -> BRDF."""
