@@ -1,0 +1,90 @@
+"""A simulated camera that implements the host's camera protocol.
+
+It is wired, like a real camera, to one trigger line of the controller: it
+exposes for as long as the line is high (trigger-width mode) and integrates
+whatever LEDs the controller actually lit during that time.  The sensor model
+is linear with shot and read noise, a black level, 12-bit output and
+saturation.  Faults can be injected (dropped or corrupted frames) for the
+host's repair tests.
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+
+import numpy as np
+
+from dome_host.devices.camera import CameraInfo, Frame, FrameStatus, TriggerInfo
+from dome_sim.render.radiance import RadianceCache
+from dome_sim.rig import CameraSpec
+from dome_sim.trace import Exposure
+
+
+class SimCamera:
+    def __init__(self, spec: CameraSpec, radiance: RadianceCache, rng: np.random.Generator,
+                 noise: bool = True, drop_fraction: float = 0.0, corrupt_fraction: float = 0.0):
+        self.spec, self.radiance, self.rng, self.noise = spec, radiance, rng, noise
+        self.drop_fraction, self.corrupt_fraction = drop_fraction, corrupt_fraction
+        self._frames: queue.Queue = queue.Queue()
+        self._armed = False
+        self._frame_id = 0
+        self._lock = threading.Lock()
+        self.exposures_seen = 0
+
+    @property
+    def info(self) -> CameraInfo:
+        s = self.spec
+        return CameraInfo(serial=s.name, width=s.width, height=s.height, channels=3,
+                          bit_depth=s.bit_depth, black_level=s.black_level, saturation=s.saturation)
+
+    def arm(self, trigger: TriggerInfo) -> None:
+        with self._lock:
+            self._frames = queue.Queue()
+            self._frame_id = 0
+            self._armed = True
+
+    def disarm(self) -> None:
+        with self._lock:
+            self._armed = False
+
+    def close(self) -> None:
+        self.disarm()
+
+    def get_frame(self, timeout_s: float) -> Frame | None:
+        try:
+            return self._frames.get(timeout=timeout_s)
+        except queue.Empty:
+            return None
+
+    def on_exposure(self, exp: Exposure) -> None:
+        """Called by the trace follower at the falling edge of this camera's trigger."""
+        with self._lock:
+            if not self._armed:
+                return
+            fid = self._frame_id
+            self._frame_id += 1
+        self.exposures_seen += 1
+        if self.drop_fraction and self.rng.random() < self.drop_fraction:
+            return                                  # the frame is lost on the wire
+        data = self.expose(exp.doses)
+        status = FrameStatus.OK
+        if self.corrupt_fraction and self.rng.random() < self.corrupt_fraction:
+            data = data[: data.shape[0] // 2]       # a truncated transfer
+            status = FrameStatus.INCOMPLETE
+        self._frames.put(Frame(camera=self.spec.name, frame_id=fid,
+                               device_tick=exp.start_tick + self.spec.device_tick_offset,
+                               exposure_us=exp.end_tick - exp.start_tick, data=data, status=status))
+
+    def expose(self, doses) -> np.ndarray:
+        """Raw counts (H, W, 3) uint16 for the given LED doses (channel, seconds at full level)."""
+        s = self.spec
+        signal = np.zeros((s.height, s.width, 3))
+        for channel, dose_s in doses:
+            signal += self.radiance.image(s, channel) * (s.gain * dose_s)
+        if self.noise:
+            electrons = self.rng.poisson(signal * s.electrons_per_count)
+            signal = electrons / s.electrons_per_count
+            signal = signal + self.rng.normal(0.0, s.read_noise_counts, signal.shape)
+        counts = np.rint(signal + s.black_level)
+        return np.clip(counts, 0, s.saturation).astype(np.uint16)

@@ -1,0 +1,79 @@
+"""Starting and stopping the native controller firmware, the simulated rig's MCU.
+
+The native port is the real firmware core built as a POSIX process: it serves
+the host protocol on a pseudo-terminal and writes its pin changes to a trace
+file.  This module only launches it and reads back where the pty is.
+"""
+
+from __future__ import annotations
+
+import os
+import select
+import signal
+import subprocess
+import time
+from dataclasses import dataclass
+from pathlib import Path
+
+from dome_host.errors import HardwareError
+
+DEFAULT_BINARY = Path(__file__).resolve().parents[3] / "build" / "firmware" / "native" / "facedome-fw"
+
+
+def firmware_binary() -> Path:
+    """The native firmware: ``$FACEDOME_FIRMWARE`` or the Makefile's build path."""
+    path = Path(os.environ.get("FACEDOME_FIRMWARE", DEFAULT_BINARY))
+    if not path.is_file() or not os.access(path, os.X_OK):
+        raise HardwareError(f"the native controller firmware is not built (looked for {path})",
+                            hint="run 'make firmware' (or 'make demo', which builds it)")
+    return path
+
+
+@dataclass
+class ControllerProcess:
+    process: subprocess.Popen
+    pty_path: str
+    link_path: Path
+    trace_path: Path
+
+    def alive(self) -> bool:
+        return self.process.poll() is None
+
+    def stop(self, timeout_s: float = 3.0) -> None:
+        if self.process.poll() is None:
+            self.process.send_signal(signal.SIGTERM)
+            try:
+                self.process.wait(timeout=timeout_s)
+            except subprocess.TimeoutExpired:
+                self.process.kill()
+                self.process.wait()
+
+
+def start_controller(workdir: Path, extra_args: tuple[str, ...] = (), timeout_s: float = 5.0) -> ControllerProcess:
+    """Launch the native firmware with its link pty and pin trace under ``workdir``."""
+    binary = firmware_binary()
+    workdir = Path(workdir)
+    workdir.mkdir(parents=True, exist_ok=True)
+    link, trace = workdir / "mcu-link", workdir / "pin-trace.txt"
+    for stale in (link, trace):
+        if stale.is_symlink() or stale.exists():
+            stale.unlink()
+    proc = subprocess.Popen([str(binary), "--link", str(link), "--trace", str(trace), *extra_args],
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    deadline = time.monotonic() + timeout_s
+    pty_path = None
+    while time.monotonic() < deadline and pty_path is None:
+        if proc.poll() is not None:
+            err = proc.stderr.read().strip()
+            raise HardwareError(f"the native controller exited at start (code {proc.returncode}): {err}",
+                                hint="rebuild it with 'make firmware'")
+        ready, _, _ = select.select([proc.stdout], [], [], 0.1)
+        if ready:
+            line = proc.stdout.readline().strip()
+            if line.startswith("link:"):
+                pty_path = line.split(":", 1)[1].strip()
+    if pty_path is None:
+        proc.kill()
+        raise HardwareError("the native controller never said where its link is",
+                            hint=f"run {binary} --link /tmp/x by hand to see what it prints")
+    return ControllerProcess(proc, pty_path, link, trace)

@@ -1,0 +1,1 @@
+"""``dome demo``: a whole simulated day at small scale, and its report."""

@@ -1,0 +1,1 @@
+"""Renderers of the simulated scenes: radiance images per camera and LED."""

@@ -1,0 +1,43 @@
+"""The foundation's thin path, end to end: firmware -> host -> simulated dome -> fit -> report.
+
+Runs the demo at its default (small) scale against the native firmware over
+its pty, and checks the recovered parameters against the simulator's truth.
+"""
+
+import json
+import os
+from pathlib import Path
+
+import pytest
+
+from dome_host.errors import CameraError, HardwareError
+from dome_sim.demo.day import DemoSettings, run_day
+
+pytestmark = pytest.mark.slow
+
+
+def test_demo_recovers_albedo_rho_s_and_m(tmp_path):
+    report = run_day(tmp_path, DemoSettings())
+    assert report.exists() and report.name == "report.html"
+    [comparison] = list((tmp_path / "store").glob("sub-S0001/ses-*/derivatives/*/truth_comparison.json"))
+    rows = {r["quantity"]: r for r in json.loads(comparison.read_text())}
+    # Acceptance figures of the foundation issue: albedo and rho_s within 5 %, m within 10 %.
+    # The default noise (shot noise at 4 e-/count, 1.5 counts read noise) biases Eq. 9's minimum
+    # low by about one noise sigma of the merged HDR (~1 %), well inside 5 %.
+    for name in ("albedo (r)", "albedo (g)", "albedo (b)", "rho_s (uniform fit)"):
+        assert abs(rows[name]["rel_error"]) <= 0.05, rows[name]
+    assert abs(rows["m (uniform fit)"]["rel_error"]) <= 0.10, rows["m (uniform fit)"]
+    assert "all recovered parameters within tolerance" in report.read_text()
+
+
+def test_missing_firmware_stops_with_what_to_do(tmp_path, monkeypatch):
+    monkeypatch.setenv("FACEDOME_FIRMWARE", str(tmp_path / "no-such-firmware"))
+    with pytest.raises(HardwareError, match="not built") as err:
+        run_day(tmp_path, DemoSettings(n_leds=4))
+    assert "make firmware" in err.value.hint
+
+
+def test_a_camera_that_returns_nothing_is_named_and_frames_are_kept(tmp_path):
+    with pytest.raises(CameraError, match="cam01") as err:
+        run_day(tmp_path, DemoSettings(n_leds=4), camera_faults={"cam01": {"drop_fraction": 1.0}})
+    assert "kept in" in err.value.message
