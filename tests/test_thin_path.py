@@ -41,3 +41,29 @@ def test_a_camera_that_returns_nothing_is_named_and_frames_are_kept(tmp_path):
     with pytest.raises(CameraError, match="cam01") as err:
         run_day(tmp_path, DemoSettings(n_leds=4), camera_faults={"cam01": {"drop_fraction": 1.0}})
     assert "kept in" in err.value.message
+
+
+def test_a_controller_that_dies_mid_sequence_is_reported_not_waited_for(tmp_path):
+    import signal
+    import subprocess
+    import threading
+    import time
+
+    trace = tmp_path / "rig" / "pin-trace.txt"
+
+    def kill_after_some_triggers():
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            if trace.exists() and trace.read_text().count("TRIG") > 10:
+                subprocess.run(["pkill", "-KILL", "-f", f"facedome-fw --link {tmp_path}"], check=False)
+                return
+            time.sleep(0.02)
+
+    killer = threading.Thread(target=kill_after_some_triggers)
+    killer.start()
+    t0 = time.monotonic()
+    with pytest.raises(HardwareError, match="stopped answering"):
+        run_day(tmp_path, DemoSettings(n_leds=12))
+    killer.join()
+    # noticed within a few heartbeat periods, not at the end of the sequence's deadline
+    assert time.monotonic() - t0 < 10

@@ -6,9 +6,15 @@ device tick.  A frame is matched to a step by the camera's frame id (the k-th
 frame of a camera belongs to the k-th step that triggered it) and the match is
 checked against the controller's report: the exposure the camera measured
 must equal the trigger width, and the offset between device tick and
-controller tick must stay constant.  A frame that fails either check, or
+controller tick must stay constant.  A frame that fails either check, that is
+garbage (wrong shape or pixel type, values beyond the sensor's bit depth), or
 never arrives, is not guessed at: it is recorded as missing and re-shot in a
 repair pass that lights just those LEDs again.
+
+A run can be limited to the frames a session still misses (``only``: how a
+resumed session re-shoots its gaps), stopped by the technician (``abort``),
+and watched (``on_frame``, ``on_pass``).  Whatever stops it, the frames
+already stored stay stored and the ledger says which they are.
 """
 
 from __future__ import annotations
@@ -16,12 +22,14 @@ from __future__ import annotations
 import queue
 import threading
 import time
+import zlib
 from dataclasses import dataclass, field
 
 import numpy as np
 
 from dome_host.devices.camera import Camera, FrameStatus, TriggerInfo
-from dome_host.errors import CameraError, HardwareError, SafetyShutdown
+from dome_host.errors import CameraError, DomeError, EXIT_SAFETY, HardwareError, SafetyShutdown
+from dome_host.mcu.link import shutdown_text
 from dome_host.session.plan import CapturePlan, StepMeaning
 from dome_host.store.session_store import SessionWriter
 
@@ -29,6 +37,19 @@ from dome_host.store.session_store import SessionWriter
 # (sensor exposure quantisation is one line time, ~30 us at 12 fps).
 EXPOSURE_MATCH_TOL = 0.02
 LEAD_TIME_US = 150_000          # start the plan this far in the controller's future
+# With no frame report for this long past the expected one, ask the
+# controller whether its sequence still runs (a reset loses the plan).
+STALL_S = 1.0
+
+
+class CaptureAborted(DomeError):
+    """The technician stopped the capture; every LED is off and stored frames are kept."""
+
+    code = EXIT_SAFETY
+
+
+class ControllerReset(HardwareError):
+    """The controller lost its sequence mid-session (a reset, or a power dip)."""
 
 
 @dataclass
@@ -61,8 +82,38 @@ class _FrameReader(threading.Thread):
         self._stop.set()
 
 
+def frame_problem(frame, shape: tuple, saturation: int) -> str | None:
+    """Why a frame's pixels cannot be stored, in plain words; None if they can."""
+    if frame.status != FrameStatus.OK:
+        return f"the camera marked it {frame.status.value}"
+    data = frame.data
+    if not isinstance(data, np.ndarray) or data.dtype != np.uint16:
+        return f"pixels of type {getattr(data, 'dtype', type(data).__name__)}, not 16-bit counts"
+    if data.shape != tuple(shape):
+        return f"truncated or garbled: shape {data.shape}, expected {tuple(shape)}"
+    if saturation and data.size and int(data.max()) > saturation:
+        return f"garbage: values up to {int(data.max())} beyond the sensor's maximum {saturation}"
+    return None
+
+
+def _check_controller(link, started_identity) -> None:
+    """Raise ControllerReset if the controller no longer runs the sequence."""
+    status = link.status()
+    if status["state"] == 1:        # still running: only slow
+        return
+    ident = link.identify()
+    cause = ident.reset_cause
+    was = getattr(started_identity, "reset_cause", None)
+    how = (f"it reset (reset cause: {cause})" if cause != was or not status["heartbeat_armed"]
+           else f"its sequencer is in state {status['state']}")
+    raise ControllerReset(f"the controller stopped the sequence mid-session: {how}",
+                          hint="every LED is off; frames already stored are kept. Check the "
+                               "controller's power and cable, then resume the session")
+
+
 def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: list[StepMeaning],
-              writer: SessionWriter, pass_index: int, progress, needed: set) -> list:
+              writer: SessionWriter, pass_index: int, progress, needed: set, stored_before: int,
+              total: int, abort, on_frame) -> list:
     """One controller run of ``meanings``; returns the (camera, step) pairs of ``needed`` not stored.
 
     A repair pass re-shoots a step for every camera (they share the trigger),
@@ -74,28 +125,23 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
     done_q = link.subscribe("plan_done")
     shutdown_q = link.subscribe("shutdown")
     duration_s = sum(s.period_us for s in steps) / 1e6
-    deadline = time.monotonic() + LEAD_TIME_US / 1e6 + duration_s + 5.0
+    started_identity = link.identity
     readers = {}
-    for name, cam in cameras.items():
-        cam.arm(TriggerInfo(number_of_events=len(steps),
-                            exposure_us=tuple(s.exposure_us for s in steps)))
-        readers[name] = _FrameReader(name, cam, len(steps), deadline)
-        readers[name].start()
-    link.upload_plan(steps)
-    link.start_plan(link.clock.now_tick() + LEAD_TIME_US)
-
     reports: dict[int, dict] = {}
     pending: dict[str, dict[int, object]] = {name: {} for name in cameras}   # frame_id -> frame
     stored: set = set()
     offsets: dict[str, list] = {name: [] for name in cameras}
+    levels = {name: cam.info.saturation for name, cam in cameras.items()}
     done = False
-    total = len(needed)
+    running = False
 
     def try_store(name: str) -> None:
         for fid in sorted(pending[name]):
             if fid not in reports:
                 continue
             frame = pending[name].pop(fid)
+            if fid >= len(meanings):
+                continue                # a frame the camera invented: nothing to match it to
             rep = reports[fid]
             meaning = meanings[fid]
             width = rep["end_tick"] - rep["start_tick"]
@@ -103,92 +149,151 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
             offsets[name].append(offset)
             if (name, meaning.index) not in needed:
                 continue
-            ok = frame.status == FrameStatus.OK
-            if ok and abs(frame.exposure_us - width) > EXPOSURE_MATCH_TOL * width + 2:
-                ok = False
-            if ok and len(offsets[name]) > 1:
+            problem = frame_problem(frame, writer.frame_shape(name), levels[name])
+            if problem is None and abs(frame.exposure_us - width) > EXPOSURE_MATCH_TOL * width + 2:
+                problem = f"exposure {frame.exposure_us} us does not match the trigger's {width} us"
+            if problem is None and len(offsets[name]) > 1:
                 ref = float(np.median(offsets[name]))
                 if abs(offset - ref) > plan.frame_period_us / 2:
-                    ok = False
+                    problem = "its timestamp does not fit this step (frame counter out of step)"
             event = {"pass": pass_index, "led": meaning.led, "exposure_index": meaning.exposure_index,
                      "exposure_us": meaning.exposure_us, "frame_id": frame.frame_id,
                      "device_tick": frame.device_tick, "mcu_start_tick": rep["start_tick"],
                      "mcu_end_tick": rep["end_tick"], "host_time": time.time()}
-            if not ok:
+            if problem is not None:
                 writer.record({"camera": name, "step": meaning.index, **event,
                                "status": "rejected", "frame_status": frame.status.value,
-                               "frame_exposure_us": frame.exposure_us})
+                               "frame_exposure_us": frame.exposure_us, "reason": problem})
                 continue
-            writer.write_frame(name, meaning.index, frame.data, {**event, "status": "ok"})
+            crc = zlib.crc32(memoryview(np.ascontiguousarray(frame.data, dtype="<u2")).cast("B"))
+            writer.write_frame(name, meaning.index, frame.data, {**event, "status": "ok", "crc32": crc})
             stored.add((name, meaning.index))
+            if on_frame:
+                on_frame(name, meaning.index, frame.data)
             if progress:
-                progress(len(stored), total)
+                progress(stored_before + len(stored), total)
 
-    while time.monotonic() < deadline:
-        try:
-            msg = shutdown_q.get_nowait()
-            raise SafetyShutdown(f"the controller shut down: {msg.fields.get('reason_text', msg.fields)}",
-                                 hint="every LED is off; read the reason, fix it, then resume the session")
-        except queue.Empty:
-            pass
-        while True:
+    try:
+        link.upload_plan(steps)
+        deadline = time.monotonic() + LEAD_TIME_US / 1e6 + duration_s + 5.0
+        for name, cam in cameras.items():
+            cam.arm(TriggerInfo(number_of_events=len(steps),
+                                exposure_us=tuple(s.exposure_us for s in steps)))
+            readers[name] = _FrameReader(name, cam, len(steps), deadline)
+            readers[name].start()
+        t_start = time.monotonic() + LEAD_TIME_US / 1e6
+        link.start_plan(link.clock.now_tick() + LEAD_TIME_US)
+        running = True
+        while time.monotonic() < deadline:
+            if abort is not None and abort.is_set():
+                link.abort_plan()
+                running = False
+                raise CaptureAborted(
+                    f"the capture was aborted; every LED is off and "
+                    f"{stored_before + len(stored)} frames are stored",
+                    hint="resume the session to shoot the rest (dome session resume)")
             try:
-                msg = reports_q.get_nowait()
-            except queue.Empty:
-                break
-            reports[msg.fields["step"]] = msg.fields
-        if not done:
-            try:
-                done_q.get_nowait()
-                done = True
+                msg = shutdown_q.get_nowait()
+                running = False
+                raise SafetyShutdown(
+                    f"the controller shut down: {shutdown_text(msg.fields.get('reason', -1))}",
+                    hint="every LED is off; read the reason, fix it, then resume the session")
             except queue.Empty:
                 pass
-        for name, reader in readers.items():
             while True:
                 try:
-                    frame = reader.frames.get_nowait()
+                    msg = reports_q.get_nowait()
                 except queue.Empty:
                     break
-                pending[name][frame.frame_id] = frame
-            try_store(name)
-        if done and len(stored) == total:
-            break
-        time.sleep(0.005)
-    for reader in readers.values():
-        reader.stop()
-    for name, cam in cameras.items():
-        cam.disarm()
-    if not done:
-        raise HardwareError("the controller never reported the end of the sequence",
-                            hint="check the controller link; frames already stored are kept")
+                reports[msg.fields["step"]] = msg.fields
+            if not done:
+                try:
+                    done_q.get_nowait()
+                    done, running = True, False
+                except queue.Empty:
+                    pass
+            for name, reader in readers.items():
+                while True:
+                    try:
+                        frame = reader.frames.get_nowait()
+                    except queue.Empty:
+                        break
+                    pending[name][frame.frame_id] = frame
+                try_store(name)
+            if done and len(stored) == len(needed):
+                break
+            expected_reports = (time.monotonic() - t_start) / (plan.frame_period_us / 1e6)
+            if not done and expected_reports - len(reports) > STALL_S / (plan.frame_period_us / 1e6):
+                _check_controller(link, started_identity)
+                t_start = time.monotonic() - len(reports) * plan.frame_period_us / 1e6
+            time.sleep(0.005)
+        if not done:
+            raise HardwareError("the controller never reported the end of the sequence",
+                                hint="check the controller link; frames already stored are kept")
+    except DomeError:
+        if running:
+            _stop_lights(link)
+        raise
+    finally:
+        for reader in readers.values():
+            reader.stop()
+        for cam in cameras.values():
+            cam.disarm()
+        for name, q in (("frame_report", reports_q), ("plan_done", done_q), ("shutdown", shutdown_q)):
+            link.unsubscribe(name, q)
     missing = sorted(needed - stored)
     for name, step in missing:
         writer.record({"camera": name, "step": step, "pass": pass_index, "status": "missing"})
     return missing
 
 
+def _stop_lights(link) -> None:
+    """Best effort: stop a running sequence (the firmware's heartbeat watchdog is the backstop)."""
+    try:
+        link.abort_plan()
+    except DomeError:
+        pass
+
+
 def run_capture(link, cameras: dict[str, Camera], plan: CapturePlan, writer: SessionWriter,
-                progress=None, max_repair_passes: int = 2) -> CaptureResult:
-    """Run ``plan``; re-shoot missing frames up to ``max_repair_passes`` times."""
+                progress=None, max_repair_passes: int = 2, only: set | None = None,
+                abort: threading.Event | None = None, on_frame=None, on_pass=None) -> CaptureResult:
+    """Run ``plan``; re-shoot missing frames up to ``max_repair_passes`` times.
+
+    ``only`` limits the run to those (camera, step) pairs (a resumed session's
+    gaps); ``progress(done, total)`` counts frames stored by this run;
+    ``on_frame(camera, step, data)`` sees every stored frame;
+    ``on_pass(pass_index, n_steps)`` is told when a controller pass starts.
+    """
     plan.validate()
     if not cameras:
         raise CameraError("no camera is connected", hint="run 'dome doctor' to see which cameras answer")
     t0 = time.monotonic()
     result = CaptureResult()
     meanings = plan.meanings()
-    todo = meanings
     needed = {(name, m.index) for name in cameras for m in meanings}
-    missing: list = []
+    if only is not None:
+        needed &= set(only)
+    needed = {pair for pair in needed if not writer.is_stored(*pair)}
+    total = len(needed)
+    missing: list = sorted(needed)
     for pass_index in range(1 + max_repair_passes):
-        missing = _run_pass(link, cameras, plan, todo, writer, pass_index, progress, needed)
+        if not needed:
+            break
+        if abort is not None and abort.is_set():
+            raise CaptureAborted(f"the capture was aborted before pass {pass_index}; every LED is off "
+                                 f"and {writer.frames_stored} frames are stored",
+                                 hint="resume the session to shoot the rest (dome session resume)")
+        todo = [meanings[s] for s in sorted({step for _, step in needed})]
+        if on_pass:
+            on_pass(pass_index, len(todo))
+        missing = _run_pass(link, cameras, plan, todo, writer, pass_index, progress, needed,
+                            total - len(needed), total, abort, on_frame)
         result.passes += 1
         if pass_index:
             result.repaired += len(needed) - len(missing)
-        if not missing:
-            break
         needed = set(missing)
-        todo = [meanings[s] for s in sorted({step for _, step in missing})]
     result.missing = missing
-    result.frames_written = len(meanings) * len(cameras) - len(missing)
+    result.frames_written = total - len(missing)
     result.wall_s = time.monotonic() - t0
     return result

@@ -22,6 +22,7 @@ def session_manifest(plan: CapturePlan, cameras: dict, identity, calibration: di
                            "black_level": info.black_level, "saturation": info.saturation}
                     for name, info in cameras.items()},
         "controller": {"protocol_version": identity.protocol_version,
+                       "tick_hz": identity.tick_hz, "reset_cause": identity.reset_cause,
                        "schema_hash": f"{identity.schema_hash:08x}"},
         "calibration": calibration,
         "versions": {"dome_host": version("dome-host"), "python": platform.python_version()},

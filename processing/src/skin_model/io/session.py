@@ -20,6 +20,7 @@ class Session:
     path: Path
     manifest: dict
     ledger: list
+    _measured: dict | None = None
 
     @classmethod
     def open(cls, path) -> "Session":
@@ -66,7 +67,27 @@ class Session:
             raise SessionDataError(f"camera {camera} has no stored frame of LED {led}")
         sel.sort(key=lambda s: s["exposure_us"])
         frames = np.stack([arr[s["index"]] for s in sel])
-        return frames, np.array([s["exposure_us"] * 1e-6 for s in sel])
+        measured = self.measured_exposures_us()
+        return frames, np.array([measured.get((camera, s["index"]), s["exposure_us"]) * 1e-6
+                                 for s in sel])
+
+    def measured_exposures_us(self) -> dict[tuple[str, int], float]:
+        """The exposure each stored frame really got: its trigger's width by the controller's clock.
+
+        The plan's nominal exposure is what was asked for; the controller's frame
+        report says when the trigger really rose and fell, and a camera in
+        trigger-width mode integrates exactly that.  On a loaded host running the
+        native firmware the edges can be milliseconds late, a large error on a
+        4 ms exposure, so the merge uses the measured width wherever the ledger has it.
+        """
+        if getattr(self, "_measured", None) is None:
+            self._measured = {}
+            tick_hz = self.manifest.get("controller", {}).get("tick_hz", 1_000_000)
+            for e in self.ledger:
+                if e.get("status") == "ok" and "mcu_end_tick" in e and "mcu_start_tick" in e:
+                    width = (e["mcu_end_tick"] - e["mcu_start_tick"]) * 1e6 / tick_hz
+                    self._measured[(e["camera"], e["step"])] = width
+        return self._measured
 
     @property
     def leds(self) -> list[int]:
