@@ -21,7 +21,9 @@ void hal_set_led(uint8_t channel, uint8_t level);
 void hal_set_triggers(uint16_t mask);
 
 /* Queue bytes to the host.  May drop them when the link is full: the host
- * retransmits commands, and async reports carry their own step numbers. */
+ * retransmits commands, and async reports carry their own step numbers.
+ * Each call carries exactly one whole frame, so a packet transport (HID
+ * report, CAN segments) can send it as a unit. */
 void hal_write(const uint8_t *data, size_t n);
 
 /* Why the controller last reset (RESET_* in proto_gen.h). */
@@ -35,5 +37,26 @@ int hal_estop_active(void);
 void hal_trace_led(uint64_t tick, uint8_t channel, uint8_t level);
 void hal_trace_triggers(uint64_t tick, uint16_t mask, int rising);
 void hal_trace_shutdown(uint64_t tick, const char *reason_name);
+
+/* ---- the sensor head: suction pump, vent valve, fiber source LED */
+
+/* Pump motor duty, 0..FW_PUMP_PWM_MAX (permille). */
+void hal_set_pump(uint16_t pwm);
+/* The vent valve is normally open: 1 = open (coil off), 0 = closed. */
+void hal_set_vent(int open);
+/* Fiber source LED level, 0 = off. */
+void hal_set_source(uint8_t level);
+/* Pressure sensor, 12-bit ADC code: 0 = no vacuum, 4095 = full scale
+ * (FW_PRESSURE_FULL_SCALE_KPA_X100) or a broken sensor. */
+uint16_t hal_vacuum_adc(void);
+void hal_trace_pump(uint64_t tick, uint16_t pwm);
+void hal_trace_vent(uint64_t tick, int open);
+void hal_trace_source(uint64_t tick, uint8_t level);
+void hal_trace_vacuum(uint64_t tick, uint16_t kpa_x100);
+
+#ifdef FACEDOME_SIM_COMMANDS
+/* The simulated membrane's extra leak, 1/1000 of the pump's flow. */
+void hal_sim_set_leak(uint16_t leak_permille);
+#endif
 
 #endif

@@ -1,11 +1,14 @@
 #include "fw.h"
 
 #include "command.h"
+#include "exposure.h"
 #include "frame.h"
 #include "hal.h"
 #include "ledbank.h"
+#include "pump.h"
 #include "safety.h"
 #include "sequencer.h"
+#include "sim_host.h"
 
 static struct frame_parser parser;
 
@@ -14,8 +17,11 @@ void fw_init(void)
     frame_parser_init(&parser);
     command_init();
     ledbank_init();
+    exposure_init();
     sequencer_init();
+    pump_init();
     safety_init();
+    sim_host_init();
 }
 
 void fw_rx(const uint8_t *data, size_t n)
@@ -23,18 +29,41 @@ void fw_rx(const uint8_t *data, size_t n)
     frame_parser_feed(&parser, data, n, command_frame, NULL);
 }
 
+void fw_exposure_edge(uint64_t tick, uint16_t lines, int high)
+{
+    exposure_edge(tick, lines, high);
+}
+
 void fw_poll(void)
 {
-    /* Sequencer first: a step's scheduled LED-off must win over the
-     * on-time cut that falls due in the same pass. */
+    uint64_t now = hal_ticks();
+    /* A modelled host heartbeat due now counts before the watchdog looks. */
+    sim_host_poll(now);
+    /* Windows of the step that ends now close before the next one opens. */
+    exposure_poll(now);
+    /* Sequencer before safety: a step's scheduled LED-off must win over
+     * the on-time cut that falls due in the same pass. */
     sequencer_poll();
+    pump_poll(hal_ticks());
     safety_poll(hal_ticks());
+}
+
+static uint64_t min_u64(uint64_t a, uint64_t b)
+{
+    return a < b ? a : b;
 }
 
 uint64_t fw_next_deadline(void)
 {
-    uint64_t a = sequencer_deadline(), b = safety_deadline();
-    return a < b ? a : b;
+    uint64_t d = min_u64(sequencer_deadline(), safety_deadline());
+    d = min_u64(d, exposure_deadline());
+    d = min_u64(d, pump_deadline());
+    return min_u64(d, sim_host_deadline());
+}
+
+int fw_busy(void)
+{
+    return sequencer_running() || pump_running() || exposure_pending();
 }
 
 void fw_all_off(void)
@@ -42,6 +71,7 @@ void fw_all_off(void)
     uint64_t now = hal_ticks();
     sequencer_stop(now);
     ledbank_off(now);
+    pump_safe(now);
 }
 
 uint32_t fw_rx_errors(void)

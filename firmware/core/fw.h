@@ -11,11 +11,18 @@
 void fw_init(void);
 /* Bytes received from the host, in order; executes complete commands. */
 void fw_rx(const uint8_t *data, size_t n);
-/* Runs every event whose tick has come (sequencer, safety timers). */
+/* An exposure-active edge: `lines` changed to `high` at `tick` (from an
+ * input-capture ISR, a FIFO, or the native port's trigger echo). */
+void fw_exposure_edge(uint64_t tick, uint16_t lines, int high);
+/* Runs every event whose tick has come (sequencer, pump loop, safety). */
 void fw_poll(void);
 /* Tick of the next scheduled event, or FW_NO_DEADLINE. */
 uint64_t fw_next_deadline(void);
-/* All LEDs off and triggers low, e.g. before the process exits. */
+/* Non-zero while something the host waits for is scheduled: a plan, its
+ * exposure windows, the pump loop.  The heartbeat watchdog alone is not
+ * busy (virtual time advances only while busy, see ports/native). */
+int fw_busy(void);
+/* All LEDs off, triggers low, pump off, vent open, e.g. before exit. */
 void fw_all_off(void);
 uint32_t fw_rx_errors(void);
 

@@ -5,6 +5,7 @@
 #include "hal.h"
 #include "ledbank.h"
 #include "proto_gen.h"
+#include "pump.h"
 #include "sequencer.h"
 
 static struct {
@@ -50,6 +51,7 @@ void safety_shutdown(uint64_t now, uint8_t reason)
     /* Outputs first, report second: a full link must not delay the dark. */
     sequencer_stop(now);
     ledbank_off(now);
+    pump_safe(now);
     hal_trace_shutdown(now, proto_reason_name(reason));
     uint8_t buf[MSG_SHUTDOWN_LEN];
     struct msg_shutdown m = {.reason = reason};
@@ -96,9 +98,14 @@ int handle_heartbeat(const struct cmd_heartbeat *a, struct fw_reply *r)
             return ERR_BAD_ARGUMENT;
         s.hb_timeout_ms = a->timeout_ms;
     }
-    s.hb_armed = 1;
-    s.hb_last = hal_ticks();
+    safety_heartbeat_beat(hal_ticks());
     return 0;
+}
+
+void safety_heartbeat_beat(uint64_t tick)
+{
+    s.hb_armed = 1;
+    s.hb_last = tick;
 }
 
 int handle_emergency_stop(struct fw_reply *r)
@@ -115,6 +122,10 @@ static int cause_present(uint64_t now)
         return !s.hb_armed || now > heartbeat_expiry();
     case REASON_ESTOP:
         return hal_estop_active();
+    case REASON_VACUUM_LIMIT: {
+        uint16_t adc = hal_vacuum_adc();
+        return adc >= 4095u || pump_adc_to_kpa_x100(adc) >= FW_VACUUM_LIMIT_KPA_X100;
+    }
     default:
         /* The others are events, not states: outputs are already off. */
         return 0;

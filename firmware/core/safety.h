@@ -15,7 +15,10 @@ void safety_shutdown(uint64_t now, uint8_t reason);
 int safety_latched(void);
 uint8_t safety_reason(void);
 
-/* Heartbeat watchdog: armed by the first heartbeat command. */
+/* Heartbeat watchdog: armed by the first heartbeat command.  beat() is
+ * that command's effect at a given tick (the simulator's modelled host
+ * calls it too). */
+void safety_heartbeat_beat(uint64_t tick);
 int safety_heartbeat_armed(void);
 uint16_t safety_heartbeat_timeout_ms(void);
 

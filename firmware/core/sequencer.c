@@ -1,6 +1,7 @@
 #include "sequencer.h"
 
 #include "command.h"
+#include "exposure.h"
 #include "fw.h"
 #include "hal.h"
 #include "ledbank.h"
@@ -53,6 +54,7 @@ void sequencer_stop(uint64_t now)
     if (run.running)
         ledbank_off(now);
     run.running = 0;
+    exposure_cancel();
 }
 
 uint64_t sequencer_deadline(void)
@@ -95,6 +97,8 @@ static void step_event(uint64_t now)
         run.phase = PH_RISE;
         break;
     case PH_RISE:
+        /* Windows first: an echoed or captured edge may come at once. */
+        exposure_arm(run.k, s->trigger_mask, now, run.t0 + s->period_us);
         triggers_set(s->trigger_mask, now);
         run.rise_tick = now;
         if (now - (run.t0 + s->settle_us) > SEQ_LATE_US)

@@ -15,6 +15,14 @@ uint16_t fake_triggers;
 struct rx_frame fake_frames[FAKE_MAX_FRAMES];
 size_t fake_n_frames;
 
+struct head_event fake_head_events[FAKE_MAX_HEAD_EVENTS];
+size_t fake_n_head_events;
+uint16_t fake_pump_pwm;
+int fake_vent_open;
+uint8_t fake_source;
+struct plant fake_plant;
+int fake_adc_override = -1;
+
 static struct frame_parser host_parser;
 static uint8_t host_seq;
 
@@ -33,6 +41,47 @@ static void record(uint64_t tick, char kind, uint32_t a, uint32_t b, const char 
 void hal_trace_led(uint64_t tick, uint8_t ch, uint8_t level) { record(tick, 'L', ch, level, NULL); }
 void hal_trace_triggers(uint64_t tick, uint16_t mask, int rising) { record(tick, 'T', mask, (uint32_t)rising, NULL); }
 void hal_trace_shutdown(uint64_t tick, const char *name) { record(tick, 'S', 0, 0, name); }
+
+void hal_set_pump(uint16_t pwm)
+{
+    fake_pump_pwm = pwm;
+    plant_set_pwm(&fake_plant, fake_now, pwm);
+}
+
+void hal_set_vent(int open)
+{
+    fake_vent_open = open;
+    plant_set_vent(&fake_plant, fake_now, open);
+}
+
+void hal_set_source(uint8_t level) { fake_source = level; }
+
+uint16_t hal_vacuum_adc(void)
+{
+    uint16_t code = plant_adc(&fake_plant, fake_now);
+    return fake_adc_override >= 0 ? (uint16_t)fake_adc_override : code;
+}
+
+void hal_sim_set_leak(uint16_t leak_permille) { plant_set_leak(&fake_plant, fake_now, leak_permille); }
+
+static void head(uint64_t tick, char kind, uint32_t value)
+{
+    if (fake_n_head_events < FAKE_MAX_HEAD_EVENTS)
+        fake_head_events[fake_n_head_events++] = (struct head_event){tick, kind, value};
+}
+
+void hal_trace_pump(uint64_t tick, uint16_t pwm) { head(tick, 'P', pwm); }
+void hal_trace_vent(uint64_t tick, int open) { head(tick, 'V', (uint32_t)open); }
+void hal_trace_source(uint64_t tick, uint8_t level) { head(tick, 'C', level); }
+void hal_trace_vacuum(uint64_t tick, uint16_t kpa_x100) { head(tick, 'A', kpa_x100); }
+
+const struct head_event *fake_last_head(char kind)
+{
+    for (size_t i = fake_n_head_events; i-- > 0;)
+        if (fake_head_events[i].kind == kind)
+            return &fake_head_events[i];
+    return NULL;
+}
 
 static void host_frame(void *ctx, uint8_t seq, const uint8_t *payload, size_t n, uint16_t crc)
 {
@@ -60,6 +109,9 @@ void fake_reset(uint64_t now)
     fake_triggers = 0;
     host_seq = 0;
     memset(fake_leds, 0, sizeof(fake_leds));
+    fake_n_head_events = 0;
+    fake_adc_override = -1;
+    plant_init(&fake_plant, now);
     frame_parser_init(&host_parser);
     fw_init();
 }
@@ -118,6 +170,21 @@ const struct rx_frame *fake_plan_start(uint64_t start_tick)
 {
     uint8_t b[9] = {CMD_PLAN_START};
     put(b + 1, start_tick, 8);
+    return fake_call(b, sizeof(b));
+}
+
+const struct rx_frame *fake_pump_set(uint16_t setpoint, uint16_t tolerance, uint16_t settle_ms)
+{
+    uint8_t b[7] = {CMD_PUMP_SET}, *q = b + 1;
+    q = put(q, setpoint, 2);
+    q = put(q, tolerance, 2);
+    put(q, settle_ms, 2);
+    return fake_call(b, sizeof(b));
+}
+
+const struct rx_frame *fake_source_led(uint8_t level)
+{
+    uint8_t b[2] = {CMD_SOURCE_LED, level};
     return fake_call(b, sizeof(b));
 }
 

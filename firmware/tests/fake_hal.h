@@ -6,6 +6,7 @@
 #include <stddef.h>
 #include <stdint.h>
 
+#include "plant.h"
 #include "proto_gen.h"
 
 struct fake_event {
@@ -33,6 +34,24 @@ extern uint16_t fake_triggers;
 extern struct rx_frame fake_frames[FAKE_MAX_FRAMES];  /* MCU -> host */
 extern size_t fake_n_frames;
 
+/* The sensor head: its outputs as driven, its trace (kept apart from
+ * fake_events so the LED/trigger tests see only their own pins), and the
+ * simulated pneumatics the pressure sensor reads. */
+struct head_event {
+    uint64_t tick;
+    char kind;         /* 'P' pump pwm, 'V' vent open, 'C' source level, 'A' vacuum */
+    uint32_t value;
+};
+#define FAKE_MAX_HEAD_EVENTS 16384
+extern struct head_event fake_head_events[FAKE_MAX_HEAD_EVENTS];
+extern size_t fake_n_head_events;
+extern uint16_t fake_pump_pwm;
+extern int fake_vent_open;
+extern uint8_t fake_source;
+extern struct plant fake_plant;
+/* >= 0: the ADC reads this code instead of the plant (a broken sensor). */
+extern int fake_adc_override;
+
 /* Fresh clock at `now`, fresh pins, fw_init(). */
 void fake_reset(uint64_t now);
 /* Raw bytes to the firmware. */
@@ -46,6 +65,10 @@ const struct rx_frame *fake_plan_step(uint16_t index, uint8_t led, uint8_t level
                                       uint32_t settle_us, uint32_t exposure_us,
                                       uint32_t period_us, uint16_t mask);
 const struct rx_frame *fake_plan_start(uint64_t start_tick);
+const struct rx_frame *fake_pump_set(uint16_t setpoint, uint16_t tolerance, uint16_t settle_ms);
+const struct rx_frame *fake_source_led(uint8_t level);
+/* Last head event of a kind, or NULL. */
+const struct head_event *fake_last_head(char kind);
 /* Error code of an answer (0 when it is not an error message). */
 int fake_error_code(const struct rx_frame *f);
 /* Advances the clock to `tick`, running every event at its exact deadline. */

@@ -23,8 +23,15 @@ static uint32_t next(void)
     return rng;
 }
 
-/* heartbeat, a step, plan_start soon: the sequence that lights an LED,
- * as one clean byte stream. */
+static size_t put_le(uint8_t *p, uint32_t v, int n)
+{
+    for (int b = 0; b < n; b++)
+        p[b] = (uint8_t)(v >> (8 * b));
+    return (size_t)n;
+}
+
+/* heartbeat, a step, plan_start soon, the pump and the source LED: the
+ * sequence that lights an LED and pulls a vacuum, as one byte stream. */
 static size_t seed_stream(uint8_t *out)
 {
     uint8_t hb[3] = {CMD_HEARTBEAT, 0, 0};
@@ -41,10 +48,22 @@ static size_t seed_stream(uint8_t *out)
     uint64_t t = 1000000u + 1000u + next() % 50000u;
     for (int b = 0; b < 8; b++)
         start[1 + b] = (uint8_t)(t >> (8 * b));
+    uint8_t pump[7] = {CMD_PUMP_SET};
+    size_t k = 1;
+    k += put_le(pump + k, 1u + next() % 1200u, 2);   /* past the cap at times */
+    k += put_le(pump + k, next() % 250u, 2);
+    put_le(pump + k, next() % 6000u, 2);
+    uint8_t src[2] = {CMD_SOURCE_LED, (uint8_t)next()};
+    uint8_t leak[3] = {CMD_SIM_LEAK};
+    put_le(leak + 1, next() % 1500u, 2);
     size_t n = 0;
     n += frame_encode(out + n, 0, hb, sizeof(hb));
     n += frame_encode(out + n, 1, step, sizeof(step));
     n += frame_encode(out + n, 2, start, sizeof(start));
+    n += frame_encode(out + n, 3, pump, sizeof(pump));
+    n += frame_encode(out + n, 4, src, sizeof(src));
+    if (next() % 4 == 0)
+        n += frame_encode(out + n, 5, leak, sizeof(leak));
     return n;
 }
 
@@ -68,7 +87,7 @@ int main(int argc, char **argv)
 {
     long iters = argc > 1 ? atol(argv[1]) : 10000;
     static uint8_t buf[4096];
-    long lit = 0;
+    long lit = 0, pumped = 0;
     for (long it = 0; it < iters; it++) {
         uint8_t stream[256];
         size_t n = chunked(buf, stream, seed_stream(stream));
@@ -85,9 +104,15 @@ int main(int argc, char **argv)
         }
         LLVMFuzzerTestOneInput(buf, n);
         lit += fake_count('L') > 0;
+        for (size_t e = 0; e < fake_n_head_events; e++)
+            if (fake_head_events[e].kind == 'P' && fake_head_events[e].value > 0) {
+                pumped++;
+                break;
+            }
     }
     /* Report how many inputs got as far as lighting an LED: a driver that
      * never gets there tests only the parser. */
-    printf("fuzz_rx: %ld inputs (%ld lit an LED), invariants held\n", iters, lit);
+    printf("fuzz_rx: %ld inputs (%ld lit an LED, %ld ran the pump), invariants held\n",
+           iters, lit, pumped);
     return 0;
 }

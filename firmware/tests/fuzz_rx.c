@@ -1,7 +1,10 @@
 /* Fuzz target: arbitrary bytes into the firmware's receive path, with the
  * clock advancing between chunks.  Whatever arrives, the invariants hold:
- * at most one LED lit, no LED lit beyond the on-time cap, no crash or
- * undefined behaviour (ASan/UBSan), and the parser never overruns. */
+ * at most one LED lit, no LED lit beyond the on-time cap, the vacuum never
+ * past its hard limit (plus what one loop period can add), every output
+ * off and the vent open while a shutdown is latched, the heartbeat
+ * timeout never above its maximum, no crash or undefined behaviour
+ * (ASan/UBSan), and the parser never overruns. */
 #include <stddef.h>
 #include <stdint.h>
 #include <stdlib.h>
@@ -9,6 +12,7 @@
 #include "fake_hal.h"
 #include "fw.h"
 #include "ledbank.h"
+#include "safety.h"
 
 int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
 
@@ -20,6 +24,13 @@ static void check_invariants(void)
     if (lit > 1)
         abort();
     if (ledbank_active() >= 0 && fake_now - ledbank_on_tick() > FW_MAX_LED_ON_US)
+        abort();
+    /* 10 kPa, and the < 0.1 kPa a full pump adds in one 4 ms period. */
+    if (fake_plant.vacuum_kpa > FW_VACUUM_LIMIT_KPA_X100 / 100.0 + 0.1)
+        abort();
+    if (safety_latched() && (lit || fake_triggers || fake_pump_pwm || !fake_vent_open || fake_source))
+        abort();
+    if (safety_heartbeat_timeout_ms() > FW_HEARTBEAT_TIMEOUT_MS)
         abort();
 }
 

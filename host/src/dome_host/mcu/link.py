@@ -102,6 +102,27 @@ class McuLink:
         port.reset_input_buffer()
         return cls(port, name=path)
 
+    @classmethod
+    def open_hid(cls, vid: int | None = None, pid: int | None = None,
+                 path: bytes | None = None) -> "McuLink":
+        """The link over USB HID reports (transport_hid.HidPort)."""
+        from dome_host.mcu.transport_hid import USB_PID, USB_VID, HidPort
+
+        port = HidPort.open(vid or USB_VID, pid or USB_PID, path=path)
+        return cls(port, name=port.name)
+
+    @classmethod
+    def open_can(cls, interface: str, channel: str, **kwargs: Any) -> "McuLink":
+        """The link over CAN (transport_can.CanPort), e.g. ("slcan", "/dev/ttyACM0", bitrate=500000)."""
+        from dome_host.mcu.transport_can import CanPort
+
+        try:
+            port = CanPort.open(interface, channel, **kwargs)
+        except Exception as e:  # python-can raises its own CanError family, or OSError
+            raise HardwareError(f"cannot open the controller's CAN link {interface}:{channel}: {e}",
+                                hint="check the CAN adapter and its bit rate") from e
+        return cls(port, name=port.name)
+
     # ---- receiving
 
     def _read_loop(self) -> None:

@@ -4,7 +4,7 @@ firmware/protocol/commands.toml.  Do not edit; regenerate with
 """
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x427a9820
+SCHEMA_HASH = 0x3b936819
 
 CONSTANTS = {
     'tick_hz': 1000000,
@@ -21,19 +21,40 @@ CONSTANTS = {
     'max_start_lead_us': 10000000,
     'heartbeat_timeout_ms': 1000,
     'min_heartbeat_timeout_ms': 20,
+    'pump_control_hz': 250,
+    'pump_pwm_max': 1000,
+    'vacuum_limit_kpa_x100': 1000,
+    'max_setpoint_kpa_x100': 800,
+    'max_tolerance_kpa_x100': 200,
+    'max_settle_ms': 5000,
+    'pump_reach_timeout_ms': 4000,
+    'pump_lost_ms': 100,
+    'pressure_full_scale_kpa_x100': 2000,
+    'n_exposure_lines': 16,
+    'can_id_host': 1552,
+    'can_id_mcu': 1553,
+    'usb_vid': 4617,
+    'usb_pid': 1,
 }
 
 COMMANDS = {
-    'identify': {'id': 1, 'fields': (), 'response': 'identify_response', 'in_shutdown': True},
-    'get_clock': {'id': 2, 'fields': (), 'response': 'clock', 'in_shutdown': True},
-    'heartbeat': {'id': 3, 'fields': (('timeout_ms', 'u16'),), 'response': None, 'in_shutdown': True},
-    'get_status': {'id': 4, 'fields': (), 'response': 'status', 'in_shutdown': True},
-    'plan_clear': {'id': 16, 'fields': (), 'response': None, 'in_shutdown': False},
-    'plan_step': {'id': 17, 'fields': (('index', 'u16'), ('led', 'u8'), ('level', 'u8'), ('settle_us', 'u32'), ('exposure_us', 'u32'), ('period_us', 'u32'), ('trigger_mask', 'u16')), 'response': None, 'in_shutdown': False},
-    'plan_start': {'id': 18, 'fields': (('start_tick', 'u64'),), 'response': None, 'in_shutdown': False},
-    'plan_abort': {'id': 19, 'fields': (), 'response': None, 'in_shutdown': True},
-    'emergency_stop': {'id': 32, 'fields': (), 'response': None, 'in_shutdown': True},
-    'clear_shutdown': {'id': 33, 'fields': (), 'response': None, 'in_shutdown': True},
+    'identify': {'id': 1, 'fields': (), 'response': 'identify_response', 'in_shutdown': True, 'sim': False},
+    'get_clock': {'id': 2, 'fields': (), 'response': 'clock', 'in_shutdown': True, 'sim': False},
+    'heartbeat': {'id': 3, 'fields': (('timeout_ms', 'u16'),), 'response': None, 'in_shutdown': True, 'sim': False},
+    'get_status': {'id': 4, 'fields': (), 'response': 'status', 'in_shutdown': True, 'sim': False},
+    'plan_clear': {'id': 16, 'fields': (), 'response': None, 'in_shutdown': False, 'sim': False},
+    'plan_step': {'id': 17, 'fields': (('index', 'u16'), ('led', 'u8'), ('level', 'u8'), ('settle_us', 'u32'), ('exposure_us', 'u32'), ('period_us', 'u32'), ('trigger_mask', 'u16')), 'response': None, 'in_shutdown': False, 'sim': False},
+    'plan_start': {'id': 18, 'fields': (('start_tick', 'u64'),), 'response': None, 'in_shutdown': False, 'sim': False},
+    'plan_abort': {'id': 19, 'fields': (), 'response': None, 'in_shutdown': True, 'sim': False},
+    'emergency_stop': {'id': 32, 'fields': (), 'response': None, 'in_shutdown': True, 'sim': False},
+    'clear_shutdown': {'id': 33, 'fields': (), 'response': None, 'in_shutdown': True, 'sim': False},
+    'pump_set': {'id': 48, 'fields': (('setpoint_kpa_x100', 'u16'), ('tolerance_kpa_x100', 'u16'), ('settle_ms', 'u16')), 'response': None, 'in_shutdown': False, 'sim': False},
+    'pump_off': {'id': 49, 'fields': (), 'response': None, 'in_shutdown': True, 'sim': False},
+    'source_led': {'id': 50, 'fields': (('level', 'u8'),), 'response': None, 'in_shutdown': False, 'sim': False},
+    'pump_status': {'id': 51, 'fields': (), 'response': 'pump_report', 'in_shutdown': True, 'sim': False},
+    'sim_leak': {'id': 112, 'fields': (('leak_permille', 'u16'),), 'response': None, 'in_shutdown': True, 'sim': True},
+    'sim_host_heartbeat': {'id': 113, 'fields': (('period_ms', 'u16'), ('count', 'u32')), 'response': None, 'in_shutdown': True, 'sim': True},
+    'sim_clock_hold': {'id': 114, 'fields': (('hold', 'u8'),), 'response': None, 'in_shutdown': True, 'sim': True},
 }
 
 MESSAGES = {
@@ -45,6 +66,9 @@ MESSAGES = {
     'frame_report': {'id': 144, 'fields': (('step', 'u16'), ('trigger_mask', 'u16'), ('start_tick', 'u64'), ('end_tick', 'u64'), ('flags', 'u8')), 'async': True},
     'plan_done': {'id': 145, 'fields': (('n_steps', 'u16'),), 'async': True},
     'shutdown': {'id': 146, 'fields': (('reason', 'u8'),), 'async': True},
+    'pump_report': {'id': 134, 'fields': (('vacuum_kpa_x100', 'u16'), ('setpoint_kpa_x100', 'u16'), ('tolerance_kpa_x100', 'u16'), ('pwm', 'u16'), ('state', 'u8'), ('vent_open', 'u8'), ('source_level', 'u8'), ('adc', 'u16')), 'async': False},
+    'exposure_report': {'id': 147, 'fields': (('step', 'u16'), ('line', 'u8'), ('start_tick', 'u64'), ('end_tick', 'u64'), ('flags', 'u8')), 'async': True},
+    'pump_event': {'id': 148, 'fields': (('event', 'u8'), ('vacuum_kpa_x100', 'u16'), ('tick', 'u64')), 'async': True},
 }
 
 STATES = {
@@ -61,6 +85,13 @@ RESET_CAUSES = {
     4: 'unknown',
 }
 
+PUMP_STATES = {
+    0: 'idle',
+    1: 'pumping',
+    2: 'settled',
+    3: 'leak',
+}
+
 SHUTDOWN_REASONS = {
     0: ('none', 'no shutdown'),
     1: ('heartbeat_lost', 'the host stopped sending heartbeats; all lights are off. Check the host daemon and the cable, then clear the shutdown.'),
@@ -70,6 +101,8 @@ SHUTDOWN_REASONS = {
     5: ('vacuum_limit', 'suction exceeded the firmware vacuum limit; the pump is off and the vent is open. Lift the sensor head, check the membrane, then clear the shutdown.'),
     6: ('watchdog', "the controller's watchdog fired; all outputs are off. Report this with the firmware log."),
     7: ('host_request', 'the host asked for an emergency stop; all outputs are off.'),
+    8: ('pump_leak', 'the suction did not reach its setpoint in time: the membrane is not sealed on the skin. The pump is off and the vent is open. Re-seat the sensor head, then clear the shutdown.'),
+    9: ('vacuum_lost', 'the suction was lost after it had settled (the head moved or the membrane leaks). The pump is off and the vent is open. Re-seat the head, clear the shutdown and repeat the site.'),
 }
 
 ERRORS = {
@@ -88,7 +121,19 @@ ERRORS = {
     13: ('not_shutdown', 'there is no latched shutdown to clear'),
 }
 
+PUMP_EVENTS = {
+    1: ('settled', 'the vacuum has been within tolerance of the setpoint for settle_ms'),
+    2: ('leak', 'the vacuum did not settle within the reach timeout: the membrane is not sealed'),
+    3: ('lost', 'the vacuum fell out of tolerance after it had settled'),
+}
+
 FRAME_FLAGS = {
     'dark': (1, 'no LED was lit (dark frame)'),
     'late': (2, 'the trigger rose more than 100 us after its scheduled tick'),
+}
+
+EXPOSURE_FLAGS = {
+    'no_exposure': (1, "the camera's exposure-active line never rose before the step ended"),
+    'no_end': (2, 'the exposure started but had not ended when the step ended'),
+    'busy_at_trigger': (4, 'the line was still high (previous exposure) when the trigger rose'),
 }

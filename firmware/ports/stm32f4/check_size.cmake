@@ -1,0 +1,17 @@
+# Prints flash and RAM use of ELF (arm-none-eabi-size, Berkeley format:
+# text data bss) and fails when over FLASH_BUDGET or RAM_BUDGET bytes.
+execute_process(COMMAND ${SIZE} ${ELF} OUTPUT_VARIABLE out RESULT_VARIABLE rc)
+if(NOT rc EQUAL 0)
+  message(FATAL_ERROR "${SIZE} failed on ${ELF}")
+endif()
+string(REGEX MATCH "\n[ \t]*([0-9]+)[ \t]+([0-9]+)[ \t]+([0-9]+)" _ "${out}")
+math(EXPR flash "${CMAKE_MATCH_1} + ${CMAKE_MATCH_2}")
+math(EXPR ram "${CMAKE_MATCH_2} + ${CMAKE_MATCH_3}")
+math(EXPR flash_pct "100 * ${flash} / ${FLASH_BUDGET}")
+math(EXPR ram_pct "100 * ${ram} / ${RAM_BUDGET}")
+get_filename_component(name ${ELF} NAME)
+message("${name}: flash ${flash} B (${flash_pct}% of ${FLASH_BUDGET}), RAM ${ram} B (${ram_pct}% of ${RAM_BUDGET})")
+if(flash GREATER FLASH_BUDGET OR ram GREATER RAM_BUDGET)
+  file(REMOVE ${ELF})
+  message(FATAL_ERROR "${name} is over budget: flash ${flash} > ${FLASH_BUDGET} or RAM ${ram} > ${RAM_BUDGET}")
+endif()
