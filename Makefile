@@ -7,10 +7,17 @@ PYTHON ?= python3
 UV := $(PYTHON) -m uv
 BUILD := build
 FW_BUILD := $(BUILD)/firmware
+STM32_BUILD := $(BUILD)/stm32
 DEMO_OUT ?= demo-output
 
-# Debian packages the project needs (firmware build and its unit tests).
-DEB_PACKAGES := build-essential cmake ninja-build pkg-config libcmocka-dev
+# Debian packages the project needs:
+#  firmware build and unit tests; the STM32F4 port and its qemu handshake; libFuzzer (clang);
+#  Aravis (GigE Vision) with the GObject introspection it is driven through, and the
+#  network-namespace tools its loopback camera tests use; Chromium for the dashboard test.
+DEB_PACKAGES := build-essential cmake ninja-build pkg-config libcmocka-dev \
+	gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm clang \
+	aravis-tools gir1.2-aravis-0.8 libgirepository1.0-dev libcairo2-dev \
+	iproute2 util-linux
 
 .PHONY: all deps env firmware test test-firmware test-python lint-imports demo clean
 
@@ -26,6 +33,9 @@ env: deps
 firmware: deps
 	cmake -S firmware -B $(FW_BUILD) -G Ninja -DCMAKE_BUILD_TYPE=RelWithDebInfo
 	cmake --build $(FW_BUILD)
+	cmake -S firmware -B $(STM32_BUILD) -G Ninja -DFACEDOME_PORT=stm32f4 -DCMAKE_BUILD_TYPE=MinSizeRel \
+	      -DCMAKE_TOOLCHAIN_FILE=$(CURDIR)/firmware/cmake/arm-none-eabi.cmake
+	cmake --build $(STM32_BUILD)
 
 test-firmware: firmware
 	ctest --test-dir $(FW_BUILD) --output-on-failure
