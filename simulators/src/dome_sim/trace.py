@@ -38,7 +38,7 @@ class TraceFollower(threading.Thread):
         super().__init__(daemon=True, name="trace-follower")
         self.path, self.tick_hz = path, tick_hz
         self._listeners: dict[int, list] = {}
-        self._stop = threading.Event()
+        self._halt = threading.Event()
         self._led_on: dict[int, tuple[int, int]] = {}      # channel -> (level, on_tick)
         self._intervals: list = []                          # (channel, level, on, off), recent
         self._rise: dict[int, int] = {}
@@ -49,14 +49,14 @@ class TraceFollower(threading.Thread):
         self._listeners.setdefault(line, []).append(listener)
 
     def stop(self) -> None:
-        self._stop.set()
+        self._halt.set()
 
     def run(self) -> None:
-        while not os.path.exists(self.path) and not self._stop.is_set():
+        while not os.path.exists(self.path) and not self._halt.is_set():
             time.sleep(0.01)
         with open(self.path) as fh:
             buf = ""
-            while not self._stop.is_set():
+            while not self._halt.is_set():
                 chunk = fh.readline()
                 if not chunk:
                     time.sleep(0.002)

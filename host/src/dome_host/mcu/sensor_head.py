@@ -16,7 +16,7 @@ import queue
 import time
 from dataclasses import dataclass
 
-from dome_host.errors import HardwareError
+from dome_host.errors import HardwareError, SafetyShutdown
 from dome_host.mcu.link import McuLink
 from dome_host.protocol.dictionary import CONSTANTS, PUMP_EVENTS, PUMP_STATES
 
@@ -63,7 +63,11 @@ class McuSensorHead:
                        settle_ms=self.settle_ms if settle_ms is None else settle_ms)
 
     def pump_off(self) -> None:
-        self.link.call("pump_off")
+        """Pump off, vent open.  A latched shutdown has already done both, so its refusal is success."""
+        try:
+            self.link.call("pump_off")
+        except SafetyShutdown:
+            pass
 
     def status(self) -> PumpStatus:
         r = self.link.call("pump_status")
@@ -98,7 +102,11 @@ class McuSensorHead:
         self.link.call("source_led", level=self.source_level)
 
     def source_off(self) -> None:
-        self.link.call("source_led", level=0)
+        """Source LED off; in a latched shutdown it already is, so the refusal is success."""
+        try:
+            self.link.call("source_led", level=0)
+        except SafetyShutdown:
+            pass
 
     def vacuum_ok(self) -> bool:
         try:

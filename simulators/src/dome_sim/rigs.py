@@ -1,0 +1,77 @@
+"""The simulated rig as a rig provider: what ``dome capture run --sim`` and ``dome fiber measure --sim`` use.
+
+Registered in the ``dome.rigs`` entry-point group as ``sim``, so the host
+finds it without importing the simulators.  ``provide(options)`` returns a
+context manager giving a handle with the attributes the host's rig
+interface names (``dome_host.daemon.rig``): ``link``, ``identity``,
+``cameras``, ``trigger_lines``, ``led_channels``, ``vacuum_kpa``, and for the
+fiber measurement ``sensor_head`` (the firmware's pump and source LED behind
+the controller link), ``fiber_camera`` and ``fiber_truth``.
+
+Options: ``n_leds``, ``n_cameras``, ``size_px``, ``seed``, ``scene``
+(``sphere`` or ``fluorilon``), ``noise``, ``faults`` ({camera or "*":
+{drop_fraction, corrupt_fraction}}), ``workdir``, ``paper`` (the 150-LED,
+16-camera geodesic dome), ``fiber_seed``, ``fiber_photons``,
+``fiber_time_scale``, ``fiber_leak_at_capture``.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import tempfile
+from pathlib import Path
+
+from dome_host.mcu.sensor_head import McuSensorHead
+from dome_sim.dome import SimulatedDome
+from dome_sim.render.scenes import FluorilonTarget, SphereSubject
+from dome_sim.rig import demo_rig
+from dome_sim.sensor_head.coupled import FirmwareCoupledFiberCamera
+from dome_sim.sensor_head.head import SensorHeadSim
+
+SCENES = {"sphere": SphereSubject, "fluorilon": FluorilonTarget}
+
+
+class SimRigHandle:
+    def __init__(self, dome: SimulatedDome, rig, options: dict):
+        self.dome, self.rig = dome, rig
+        self.link, self.identity, self.cameras = dome.link, dome.identity, dome.cameras
+        self.trigger_lines = dome.trigger_lines
+        self.led_channels = tuple(led.channel for led in rig.leds)
+        self.sensor_head = McuSensorHead(dome.link)
+        self.fiber_sim = SensorHeadSim(rng=int(options.get("fiber_seed", 0)),
+                                       n_photons=int(options.get("fiber_photons", 200_000)))
+        self.fiber_camera = FirmwareCoupledFiberCamera(
+            self.fiber_sim, self.sensor_head, time_scale=float(options.get("fiber_time_scale", 0.02)),
+            leak_at_capture=options.get("fiber_leak_at_capture"))
+
+    def vacuum_kpa(self) -> float:
+        """The suction the firmware's pump loop measures, kPa."""
+        return self.sensor_head.status().vacuum_kpa
+
+    def set_scene(self, scene_name: str) -> None:
+        self.dome.set_scene(SCENES[scene_name]())
+
+    def write_fiber_factory_calibration(self, path: Path) -> Path:
+        """The sensor head's fiber layout and throughput as delivered with the head."""
+        self.fiber_sim.write_calibration(path)
+        return Path(path)
+
+
+def _rig(options: dict):
+    if options.get("paper"):
+        from dome_sim.geodesic import paper_rig
+        return paper_rig(int(options.get("seed", 7)), size_px=int(options.get("size_px", 64)))
+    return demo_rig(int(options.get("n_leds", 24)), int(options.get("n_cameras", 3)),
+                    int(options.get("size_px", 160)), int(options.get("seed", 7)))
+
+
+@contextlib.contextmanager
+def provide(options: dict):
+    rig = _rig(options)
+    scene = SCENES[options.get("scene", "sphere")]()
+    with contextlib.ExitStack() as stack:
+        workdir = options.get("workdir") or stack.enter_context(tempfile.TemporaryDirectory())
+        dome = stack.enter_context(SimulatedDome(rig, scene, Path(workdir),
+                                                 noise=bool(options.get("noise", True)),
+                                                 camera_faults=options.get("faults")))
+        yield SimRigHandle(dome, rig, options)

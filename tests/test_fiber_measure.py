@@ -1,0 +1,70 @@
+"""`dome fiber measure` end to end: the native firmware's pump loop, the simulated head, the fits.
+
+The skin under the simulated head is the nominal medium at the paper's
+sigma_tr_avg (0.5508, 0.9791, 1.5497 mm^-1); its profile comes from the
+independent Monte Carlo transport, never from the models being fitted.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from dome_host.cli import main
+from dome_host.commands.fiber import measure_with
+from dome_host.errors import EXIT_SAFETY, SafetyShutdown
+from dome_sim.rigs import provide
+
+pytestmark = pytest.mark.slow
+SIGMA_TR_TRUE = np.array([0.5508, 0.9791, 1.5497])
+
+
+def _session(tmp_path):
+    ses = tmp_path / "sub-S0001" / "ses-1"
+    ses.mkdir(parents=True)
+    (ses / "session.json").write_text(json.dumps({"subject": "S0001", "calibration": {"folder": None}}))
+    return ses
+
+
+def _factory_calibration(tmp_path):
+    with provide({"n_leds": 2, "size_px": 16, "workdir": str(tmp_path / "cal-rig")}) as handle:
+        return handle.write_fiber_factory_calibration(tmp_path / "fiber.json")
+
+
+def test_a_site_is_measured_through_the_firmware_pump_and_recovers_sigma_tr(tmp_path, capsys):
+    ses = _session(tmp_path)
+    cal = _factory_calibration(tmp_path)
+    code = main(["--json", "fiber", "measure", "--site", "forehead", "--session", str(ses),
+                 "--fiber-calibration", str(cal), "--sim", "--rig-opt", "n_leds=2",
+                 "--rig-opt", "size_px=16", "--rig-opt", f"workdir={json.dumps(str(tmp_path / 'rig'))}"])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    pbd = np.array(doc["sigma_tr"]["pbd"])
+    # photon beam diffusion: ~1 % bias against this Monte Carlo (docs/subsurface.md) plus the
+    # profile noise of 200k photons per channel and the camera's shot noise: 4 % covers both
+    np.testing.assert_allclose(pbd, SIGMA_TR_TRUE, rtol=0.04)
+    site = ses / "fiber" / "forehead"
+    for name in ("profile.csv", "fit.json", "brackets.npz", "suction.csv"):
+        assert (site / name).exists(), name
+    trace = np.genfromtxt(site / "suction.csv", delimiter=",", names=True, dtype=None, encoding=None)
+    settled = trace["vacuum_kpa"][trace["state"] == "settled"]
+    assert settled.size and np.all(np.abs(settled - 5.0) < 0.5)   # the firmware's 0.3 kPa tolerance + noise
+    # a site is never measured twice into the same session
+    code = main(["fiber", "measure", "--site", "forehead", "--session", str(ses),
+                 "--fiber-calibration", str(cal), "--sim", "--rig-opt", "n_leds=2"])
+    assert code == 2 and "already measured" in capsys.readouterr().err
+
+
+def test_a_leak_mid_bracket_aborts_the_site_with_the_vent_open(tmp_path):
+    ses = _session(tmp_path)
+    cal = _factory_calibration(tmp_path)
+    options = {"n_leds": 2, "size_px": 16, "workdir": str(tmp_path / "rig"), "fiber_leak_at_capture": 8}
+    with provide(options) as handle:
+        with pytest.raises(SafetyShutdown, match="vacuum lost during bracket") as err:
+            measure_with(handle, ses, "cheek", cal)
+        status = handle.sensor_head.status()
+        assert status.vent_open and status.source_level == 0 and status.pwm == 0
+    assert err.value.code == EXIT_SAFETY
+    assert "vent open" in err.value.message
+    assert not (ses / "fiber" / "cheek").exists()
+    assert (ses / "fiber" / "cheek-aborted-suction.csv").exists()
