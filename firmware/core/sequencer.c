@@ -63,9 +63,9 @@ uint64_t sequencer_deadline(void)
         return FW_NO_DEADLINE;
     const struct step *s = &plan[run.k];
     switch (run.phase) {
-    case PH_LED_ON: return run.t0;
+    case PH_LED_ON: return run.t0;   /* may be moved later by step_event: see there */
     case PH_RISE: return run.t0 + s->settle_us;
-    case PH_FALL: return run.t0 + s->settle_us + s->exposure_us;
+    case PH_FALL: return run.rise_tick + s->exposure_us;   /* the width is the plan's, even after a late rise */
     default: return run.t0 + s->period_us;
     }
 }
@@ -90,6 +90,15 @@ static void step_event(uint64_t now)
     switch (run.phase) {
     case PH_LED_ON:
         run.flags = 0;
+        /* The schedule is kept, except that a step never lights sooner after the last
+         * flash than the flash-rate cap allows: when the previous step came late (a busy
+         * host process on the native port; not the timer-driven STM32), this one and the
+         * rest of the plan move later instead of tripping the cap.  The frame reports
+         * carry the real ticks, so the host loses nothing. */
+        if (ledbank_has_flashed() && now < ledbank_last_on_tick() + FW_MIN_FLASH_INTERVAL_US) {
+            run.t0 = ledbank_last_on_tick() + FW_MIN_FLASH_INTERVAL_US;
+            return;
+        }
         if (s->led == FW_NO_LED)
             run.flags |= FRAME_FLAG_DARK;
         else if (ledbank_on(s->led, s->level, now) != 0)

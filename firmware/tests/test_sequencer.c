@@ -132,6 +132,23 @@ static void late_poll_sets_late_flag_but_keeps_schedule(void **state)
     assert_int_equal(r1->payload[21], 0);
 }
 
+static void a_late_step_moves_the_next_one_rather_than_flash_too_fast(void **state)
+{
+    (void)state;
+    upload(plan10, 2);
+    uint64_t start = T0 + 1000;
+    fake_plan_start(start);
+    fake_now = start + 20000;       /* the host process woke 20 ms late: step 0 lights then */
+    fw_poll();
+    fake_run_until(start + 200000);
+    /* step 1 was due 20 ms after that flash, inside the 25 ms cap: it lights at the cap */
+    const struct rx_frame *r1 = fake_find_msg(MSG_FRAME_REPORT, 1);
+    assert_non_null(r1);
+    assert_int_equal(fake_le(r1->payload + 5, 8), start + 20000 + FW_MIN_FLASH_INTERVAL_US);
+    assert_int_equal(fake_count_msgs(MSG_SHUTDOWN), 0);
+    assert_int_equal(fake_count_msgs(MSG_PLAN_DONE), 1);
+}
+
 static void abort_turns_everything_off(void **state)
 {
     (void)state;
@@ -205,6 +222,7 @@ int main(void)
         cmocka_unit_test_setup(every_edge_on_its_tick, setup),
         cmocka_unit_test_setup(plan_done_at_the_end_of_the_last_period, setup),
         cmocka_unit_test_setup(late_poll_sets_late_flag_but_keeps_schedule, setup),
+        cmocka_unit_test_setup(a_late_step_moves_the_next_one_rather_than_flash_too_fast, setup),
         cmocka_unit_test_setup(abort_turns_everything_off, setup),
         cmocka_unit_test_setup(start_checks, setup),
         cmocka_unit_test_setup(start_needs_heartbeat, setup),
