@@ -17,7 +17,7 @@ DEMO_OUT ?= demo-output
 DEB_PACKAGES := build-essential cmake ninja-build pkg-config libcmocka-dev \
 	gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm clang \
 	aravis-tools gir1.2-aravis-0.8 libgirepository1.0-dev libcairo2-dev \
-	iproute2 util-linux
+	iproute2 util-linux chromium
 
 .PHONY: all deps env firmware test test-firmware test-python lint-imports demo clean
 

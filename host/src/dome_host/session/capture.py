@@ -68,18 +68,18 @@ class _FrameReader(threading.Thread):
         super().__init__(daemon=True, name=f"frames-{name}")
         self.camera, self.expected, self.deadline_s = camera, expected, deadline_s
         self.frames: queue.Queue = queue.Queue()
-        self._stop = threading.Event()
+        self._halt = threading.Event()
 
     def run(self) -> None:
         got = 0
-        while got < self.expected and not self._stop.is_set() and time.monotonic() < self.deadline_s:
+        while got < self.expected and not self._halt.is_set() and time.monotonic() < self.deadline_s:
             frame = self.camera.get_frame(timeout_s=0.1)
             if frame is not None:
                 self.frames.put(frame)
                 got += 1
 
     def stop(self) -> None:
-        self._stop.set()
+        self._halt.set()
 
 
 def frame_problem(frame, shape: tuple, saturation: int) -> str | None:
@@ -97,8 +97,14 @@ def frame_problem(frame, shape: tuple, saturation: int) -> str | None:
 
 
 def _check_controller(link, started_identity) -> None:
-    """Raise ControllerReset if the controller no longer runs the sequence."""
-    status = link.status()
+    """Raise ControllerReset if the controller no longer answers or no longer runs the sequence."""
+    try:
+        status = link.status()
+    except HardwareError as err:
+        raise ControllerReset(f"the controller stopped answering mid-session ({err.message})",
+                              hint="frames already stored are kept; the controller turns every LED off "
+                                   "when its heartbeat lapses. Check its power and cable, then resume "
+                                   "the session") from err
     if status["state"] == 1:        # still running: only slow
         return
     ident = link.identify()
@@ -181,7 +187,7 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
                                 exposure_us=tuple(s.exposure_us for s in steps)))
             readers[name] = _FrameReader(name, cam, len(steps), deadline)
             readers[name].start()
-        t_start = time.monotonic() + LEAD_TIME_US / 1e6
+        t_start = last_check = time.monotonic() + LEAD_TIME_US / 1e6
         link.start_plan(link.clock.now_tick() + LEAD_TIME_US)
         running = True
         while time.monotonic() < deadline:
@@ -223,9 +229,12 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
             if done and len(stored) == len(needed):
                 break
             expected_reports = (time.monotonic() - t_start) / (plan.frame_period_us / 1e6)
-            if not done and expected_reports - len(reports) > STALL_S / (plan.frame_period_us / 1e6):
+            stalled = expected_reports - len(reports) > STALL_S / (plan.frame_period_us / 1e6)
+            beat_failed = getattr(link, "heartbeat_error", None) is not None
+            if not done and (stalled or beat_failed and time.monotonic() - last_check > 0.5):
                 _check_controller(link, started_identity)
-                t_start = time.monotonic() - len(reports) * plan.frame_period_us / 1e6
+                last_check = time.monotonic()
+                t_start = last_check - len(reports) * plan.frame_period_us / 1e6
             time.sleep(0.005)
         if not done:
             raise HardwareError("the controller never reported the end of the sequence",
@@ -234,6 +243,10 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
         if running:
             _stop_lights(link)
         raise
+    except OSError as exc:          # the serial port itself failed (cable pulled, controller gone)
+        raise ControllerReset(f"the controller stopped answering mid-session (its link failed: {exc})",
+                              hint="frames already stored are kept; the controller turns every LED off "
+                                   "when its heartbeat lapses. Reconnect it, then resume the session") from exc
     finally:
         for reader in readers.values():
             reader.stop()
@@ -251,7 +264,7 @@ def _stop_lights(link) -> None:
     """Best effort: stop a running sequence (the firmware's heartbeat watchdog is the backstop)."""
     try:
         link.abort_plan()
-    except DomeError:
+    except (DomeError, OSError):
         pass
 
 

@@ -11,14 +11,17 @@ Layout (documented in ``docs/data-formats.md``)::
 A session folder is created exclusively: an existing session is never
 overwritten.  Each frame is written to its own chunk and then recorded in the
 ledger, so a crash leaves at worst a chunk with no ledger line, which
-:meth:`SessionWriter.validate` reports and a resumed capture re-shoots.
+``dome session validate`` reports and a resumed capture re-shoots.
 """
 
 from __future__ import annotations
 
+import contextlib
 import datetime as _dt
+import errno
 import json
 import os
+import threading
 import uuid
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
@@ -67,17 +70,56 @@ def update_json(path: Path, changes: dict) -> dict:
 
 
 class SessionWriter:
-    """An open session folder receiving frames."""
+    """An open session folder receiving frames; safe to call from several writer threads.
 
-    def __init__(self, path: Path, cameras: dict[str, tuple[int, ...]], n_steps: int):
+    Pixels go straight into the frame's Zarr chunk file (the array's codec is
+    the plain little-endian ``bytes`` codec, so a chunk file is exactly the
+    frame's bytes): this keeps up with 16 cameras where a chunk write through
+    Zarr's own machinery does not.  The ledger is one ``O_APPEND`` write per
+    line, so concurrent writers never interleave and a crash leaves whole
+    lines; a write that fails half-way (a full disk) is cut back to the last
+    whole line.  A frame already stored is never written again.
+    """
+
+    def __init__(self, path: Path, cameras: dict[str, tuple[int, ...]], n_steps: int,
+                 existing: bool = False):
         self.path = Path(path)
         self._root = zarr.open_group(str(self.path / RAW), mode="a")
         self._arrays = {}
         for name, shape in cameras.items():
-            self._arrays[name] = self._root.create_array(
-                name=name, shape=(n_steps, *shape), chunks=(1, *shape),
-                dtype="uint16", compressors=None, fill_value=0)
-        self._ledger = open(self.path / LEDGER, "a", buffering=1)
+            if existing and name in self._root:
+                self._arrays[name] = zarr.open_array(str(self.path / RAW / name), mode="r")
+            else:
+                self._arrays[name] = self._root.create_array(
+                    name=name, shape=(n_steps, *shape), chunks=(1, *shape),
+                    dtype="uint16", compressors=None, fill_value=0)
+        self._lock = threading.Lock()
+        self._stored: set = set()
+        if existing:
+            self._stored = {(e["camera"], e["step"]) for e in read_ledger(self.path)
+                            if e.get("status") == "ok"}
+        self._ledger_fd = os.open(self.path / LEDGER, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+
+    @classmethod
+    def reopen(cls, path: Path) -> "SessionWriter":
+        """Open an existing session to add the frames it still misses (see ``session.resume``)."""
+        path = Path(path)
+        manifest = json.loads((path / MANIFEST).read_text())
+        shapes = {name: tuple(int(x) for x in zarr.open_array(str(path / RAW / name), mode="r").shape[1:])
+                  for name in manifest.get("cameras", {})}
+        repair_ledger_tail(path)
+        return cls(path, shapes, len(manifest.get("steps", [])), existing=True)
+
+    def frame_shape(self, camera: str) -> tuple[int, ...]:
+        return tuple(self._arrays[camera].shape[1:])
+
+    def is_stored(self, camera: str, step: int) -> bool:
+        return (camera, step) in self._stored
+
+    def chunk_path(self, camera: str, step: int) -> Path:
+        arr = self._arrays[camera]
+        key = arr.metadata.encode_chunk_key((step,) + (0,) * (arr.ndim - 1))
+        return self.path / RAW / camera / key
 
     def write_frame(self, camera: str, step: int, data: np.ndarray, event: dict) -> None:
         """Store one frame's pixels, then its ledger line (in that order: see module doc)."""
@@ -85,18 +127,68 @@ class SessionWriter:
         if data.shape != arr.shape[1:]:
             raise StoreError(
                 f"camera {camera} sent a frame of shape {data.shape}, expected {arr.shape[1:]}")
-        arr[step] = data
-        self._ledger.write(json.dumps({"camera": camera, "step": step, **event},
-                                      default=_jsonable) + "\n")
+        if not 0 <= step < arr.shape[0]:
+            raise StoreError(f"step {step} is outside this session's {arr.shape[0]} steps")
+        with self._lock:
+            if (camera, step) in self._stored:
+                raise StoreError(f"frame ({camera}, step {step}) is already stored and is never "
+                                 "overwritten", hint="this is a bug in the caller; the stored frame is kept")
+        self._write_chunk(self.chunk_path(camera, step), np.ascontiguousarray(data, dtype="<u2"))
+        self._append({"camera": camera, "step": step, **event})
+        with self._lock:
+            self._stored.add((camera, step))
+
+    def _write_chunk(self, path: Path, data: np.ndarray) -> None:
+        try:
+            path.parent.mkdir(parents=True, exist_ok=True)
+            fd = os.open(path, os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
+            try:
+                view = memoryview(data).cast("B")
+                while view:
+                    view = view[os.write(fd, view):]
+            finally:
+                os.close(fd)
+        except OSError as exc:
+            with contextlib.suppress(OSError):
+                path.unlink()
+            raise self._store_failure(exc) from exc
+
+    def _append(self, event: dict) -> None:
+        line = (json.dumps(event, default=_jsonable) + "\n").encode()
+        with self._lock:
+            start = os.fstat(self._ledger_fd).st_size
+            try:
+                if os.write(self._ledger_fd, line) != len(line):
+                    raise OSError(errno.ENOSPC, "short write")
+            except OSError as exc:
+                with contextlib.suppress(OSError):
+                    os.ftruncate(self._ledger_fd, start)   # back to the last whole line
+                raise self._store_failure(exc) from exc
+
+    def _store_failure(self, exc: OSError) -> StoreError:
+        kept = len(self._stored)
+        if exc.errno in (errno.ENOSPC, errno.EDQUOT):
+            return StoreError(
+                f"the store's disk is full ({self.path}); {kept} frames are stored and consistent",
+                hint="free disk space, then resume the session (dome session resume)")
+        return StoreError(f"cannot write to the session store {self.path}: {exc.strerror or exc}; "
+                          f"{kept} frames are stored and consistent",
+                          hint="check the store's disk, then resume the session (dome session resume)")
+
+    @property
+    def frames_stored(self) -> int:
+        return len(self._stored)
 
     def record(self, event: dict) -> None:
         """A ledger line that carries no pixels (a missing frame, a fault, a repair pass)."""
-        self._ledger.write(json.dumps(event, default=_jsonable) + "\n")
+        self._append(event)
 
     def close(self, **manifest_changes) -> None:
-        self._ledger.flush()
-        os.fsync(self._ledger.fileno())
-        self._ledger.close()
+        if self._ledger_fd >= 0:
+            with contextlib.suppress(OSError):
+                os.fsync(self._ledger_fd)
+            os.close(self._ledger_fd)
+            self._ledger_fd = -1
         if manifest_changes:
             update_json(self.path / MANIFEST, manifest_changes)
 
@@ -123,10 +215,27 @@ def new_session(store_root: Path, subject_id: str, manifest: dict,
 
 
 def read_ledger(session: Path) -> list[dict]:
+    """Every whole line of the ledger; an unterminated last line (a crash mid-write) is skipped."""
     lines = []
     with open(Path(session) / LEDGER) as fh:
         for line in fh:
+            if not line.endswith("\n"):
+                break
             line = line.strip()
             if line:
                 lines.append(json.loads(line))
     return lines
+
+
+def repair_ledger_tail(session: Path) -> int:
+    """Cut an unterminated last ledger line away; returns the bytes removed (0 if none)."""
+    path = Path(session) / LEDGER
+    if not path.exists():
+        return 0
+    data = path.read_bytes()
+    keep = data.rfind(b"\n") + 1
+    if keep == len(data):
+        return 0
+    with open(path, "r+b") as fh:
+        fh.truncate(keep)
+    return len(data) - keep

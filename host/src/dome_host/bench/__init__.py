@@ -1,0 +1,1 @@
+"""Host benchmarks (``dome bench ingest``)."""

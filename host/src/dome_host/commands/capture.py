@@ -1,0 +1,130 @@
+"""``dome capture run|abort``: drive a capture session on a rig, or stop the one running.
+
+``run`` captures in this process, with a progress bar on the terminal, on the
+rig a provider gives (``--sim`` for the simulated dome, ``--rig`` for any
+other); ``abort`` stops the capture that holds the store's lock, whether it
+runs in a daemon (asked over HTTP) or in a terminal (sent SIGTERM, which the
+capture turns into a clean abort: every LED off, stored frames kept).
+"""
+
+from __future__ import annotations
+
+import os
+import signal
+import sys
+from pathlib import Path
+
+from dome_host.daemon.lock import read_lock
+from dome_host.daemon.rig import add_rig_arguments, open_rig, parse_options, rig_spec
+from dome_host.daemon.runner import CaptureJob, CaptureRequest
+from dome_host.errors import HardwareError
+
+DEFAULT_STORE = os.environ.get("DOME_STORE", "store")
+
+
+def add_store_argument(parser) -> None:
+    parser.add_argument("--store", type=Path, default=Path(DEFAULT_STORE),
+                        help="the session store (default $DOME_STORE or ./store)")
+
+
+def _ints(text: str) -> tuple[int, ...]:
+    return tuple(int(x) for x in text.split(",") if x.strip())
+
+
+def register(nouns) -> None:
+    parser = nouns.add_parser("capture", help="run or abort a capture session")
+    verbs = parser.add_subparsers(dest="verb", metavar="VERB")
+    verbs.required = True
+    run = verbs.add_parser("run", help="capture a subject under every LED at every exposure")
+    add_store_argument(run)
+    add_rig_arguments(run)
+    run.add_argument("--subject", required=True, help="the subject's pseudonymous code (e.g. S0042)")
+    run.add_argument("--operator", default="", help="who runs the session (initials)")
+    run.add_argument("--exposures-us", type=_ints, default=(4_000, 24_000), metavar="E1,E2",
+                     help="exposures in microseconds (default 4000,24000)")
+    run.add_argument("--order", choices=("two_pass", "interleaved"), default="two_pass")
+    run.add_argument("--frame-period-us", type=int, default=83_334,
+                     help="one trigger slot (default 83334: the cameras' 12 fps)")
+    run.add_argument("--leds", type=_ints, default=None, metavar="A,B,...",
+                     help="LED channels to use (default: every LED of the rig)")
+    run.add_argument("--max-repair-passes", type=int, default=2)
+    run.add_argument("--allow-stale-calibration", metavar="REASON", default=None,
+                     help="capture on an out-of-date calibration; the reason is recorded")
+    run.set_defaults(handler=capture_run)
+    abort = verbs.add_parser("abort", help="stop the running capture (every LED off, frames kept)")
+    add_store_argument(abort)
+    abort.add_argument("--url", default=None, help="the daemon's URL (default: the one holding the lock)")
+    abort.set_defaults(handler=capture_abort)
+
+
+class Bar:
+    """A rich progress bar on stderr (stdout's last line stays the --json document)."""
+
+    def __init__(self, label: str):
+        from rich.console import Console
+        from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeRemainingColumn
+        self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
+                                 TextColumn("{task.fields[note]}"), TimeRemainingColumn(),
+                                 console=Console(stderr=True), transient=False)
+        self.task = self.progress.add_task(label, total=None, note="")
+
+    def __enter__(self) -> "Bar":
+        self.progress.start()
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.progress.stop()
+
+    def job_update(self, job: CaptureJob) -> None:
+        s = job.state
+        note = f"pass {s['pass']}" + (f", ETA {s['eta_s']:.0f} s" if s.get("eta_s") else "")
+        self.progress.update(self.task, total=s["frames_total"] or None, completed=s["frames_done"],
+                             note=note, description=s["phase"])
+
+
+def run_job(args, request: CaptureRequest) -> dict:
+    """Run ``request`` here, with a bar; SIGTERM and Ctrl-C abort cleanly."""
+    with Bar("preparing") as bar:
+        job = CaptureJob(args.store, request, on_update=bar.job_update)
+        previous = {sig: signal.signal(sig, lambda *_: job.abort()) for sig in (signal.SIGTERM, signal.SIGINT)}
+        try:
+            with open_rig(rig_spec(args), parse_options(args.rig_opt)) as handle:
+                summary = job.run(handle)
+        finally:
+            for sig, handler in previous.items():
+                signal.signal(sig, handler)
+    for fault in job.state["faults"]:
+        print(f"note: {fault['text']}", file=sys.stderr)
+    print(f"session {summary['uid'][:8]} {summary['status']}: {summary['frames']}/{summary['frames_total']} "
+          f"frames in {summary['passes']} pass(es), {summary['wall_s']:.1f} s; {summary['session']}")
+    return summary
+
+
+def capture_run(args) -> dict:
+    request = CaptureRequest(subject=args.subject, exposures_us=args.exposures_us, order=args.order,
+                             frame_period_us=args.frame_period_us, leds=args.leds,
+                             operator=args.operator, max_repair_passes=args.max_repair_passes,
+                             allow_stale_calibration=args.allow_stale_calibration)
+    return run_job(args, request)
+
+
+def capture_abort(args) -> dict:
+    lock = read_lock(args.store)
+    url = args.url or (lock or {}).get("url")
+    if url:
+        import httpx
+        token = os.environ.get("DOME_DAEMON_TOKEN")
+        headers = {"Authorization": f"Bearer {token}"} if token else {}
+        try:
+            reply = httpx.post(url.rstrip("/") + "/api/abort", headers=headers, timeout=5.0).json()
+        except (httpx.HTTPError, ValueError) as exc:
+            raise HardwareError(f"the daemon at {url} did not answer the abort: {exc}",
+                                hint="press the dome's emergency stop if lights are still on") from exc
+        print("abort sent to the daemon" if reply.get("aborted") else f"nothing to abort: {reply.get('reason')}")
+        return {"ok": True, "via": url, **reply}
+    if lock is None:
+        print("no capture is running on this store")
+        return {"ok": True, "aborted": False, "reason": "no capture is running"}
+    os.kill(int(lock["pid"]), signal.SIGTERM)
+    print(f"abort sent to the capture in process {lock['pid']}")
+    return {"ok": True, "aborted": True, "pid": lock["pid"]}

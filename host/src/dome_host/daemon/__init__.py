@@ -1,0 +1,1 @@
+"""The acquisition daemon: capture jobs, rig providers, the HTTP/WebSocket API and its server."""

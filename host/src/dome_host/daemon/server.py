@@ -1,0 +1,110 @@
+"""Running the daemon: uvicorn on 127.0.0.1 by default; any other address needs a token.
+
+A daemon bound beyond loopback can light the dome for anyone on the
+network, so it refuses to start without a token, and then every request
+must carry it (:class:`dome_host.daemon.app.BearerAuth`).  The token comes
+from ``--token`` or, better (a command line is visible to every user),
+from ``$DOME_DAEMON_TOKEN``.
+"""
+
+from __future__ import annotations
+
+import ipaddress
+import os
+import socket
+import threading
+import time
+
+import uvicorn
+
+from dome_host.daemon.app import create_app
+from dome_host.daemon.service import DaemonService
+from dome_host.errors import HardwareError, UsageError
+
+DEFAULT_HOST = "127.0.0.1"
+DEFAULT_PORT = 8750
+TOKEN_ENV = "DOME_DAEMON_TOKEN"
+
+
+def is_loopback(host: str) -> bool:
+    if host == "localhost":
+        return True
+    try:
+        return ipaddress.ip_address(host).is_loopback
+    except ValueError:
+        return False
+
+
+def resolve_token(host: str, token: str | None) -> str | None:
+    """The token to enforce; UsageError if ``host`` is not loopback and there is none."""
+    token = token or os.environ.get(TOKEN_ENV) or None
+    if not is_loopback(host) and not token:
+        raise UsageError(f"refusing to serve on {host} without a token: anyone who reaches it "
+                         "could start the dome", hint=f"set {TOKEN_ENV} (or --token), or bind to "
+                                                      f"{DEFAULT_HOST} and use an ssh tunnel")
+    if token is not None and len(token) < 16:
+        raise UsageError("the daemon token is shorter than 16 characters",
+                         hint="use e.g. 'python -c \"import secrets; print(secrets.token_urlsafe())\"'")
+    return token
+
+
+def free_port(host: str = DEFAULT_HOST) -> int:
+    with socket.socket() as s:
+        s.bind((host, 0))
+        return s.getsockname()[1]
+
+
+def build(store, host: str, port: int, token: str | None, rig_spec: str | None,
+          rig_options: dict | None = None):
+    token = resolve_token(host, token)
+    url = f"http://{host}:{port}"
+    service = DaemonService(store, rig_spec, rig_options, url=url)
+    return service, create_app(service, token)
+
+
+def serve(store, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, token: str | None = None,
+          rig_spec: str | None = None, rig_options: dict | None = None) -> dict:
+    """Serve until interrupted (SIGINT/SIGTERM); a running capture is aborted first."""
+    service, app = build(store, host, port, token, rig_spec, rig_options)
+    print(f"dome daemon: serving {service.url} (store {service.store}, rig {rig_spec or 'none'})",
+          flush=True)
+    config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="off")
+    server = uvicorn.Server(config)
+    try:
+        server.run()
+    except OSError as exc:
+        raise HardwareError(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
+                            hint="choose another --port, or stop the daemon that holds it") from exc
+    if service.busy:
+        service.abort()
+        service.wait(10.0)
+    return {"ok": True, "url": service.url, "stopped": True}
+
+
+class BackgroundServer:
+    """The daemon on a thread of this process (tests, and embedding it in a tool)."""
+
+    def __init__(self, store, rig_spec: str | None, rig_options: dict | None = None,
+                 host: str = DEFAULT_HOST, port: int | None = None, token: str | None = None):
+        port = port or free_port(host)
+        self.service, app = build(store, host, port, token, rig_spec, rig_options)
+        self.url = self.service.url
+        self._server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning",
+                                                     lifespan="off"))
+        self._thread = threading.Thread(target=self._server.run, name="daemon", daemon=True)
+
+    def __enter__(self) -> "BackgroundServer":
+        self._thread.start()
+        deadline = time.monotonic() + 10.0
+        while not self._server.started:
+            if time.monotonic() > deadline or not self._thread.is_alive():
+                raise HardwareError(f"the daemon did not start on {self.url}")
+            time.sleep(0.02)
+        return self
+
+    def __exit__(self, *exc) -> None:
+        if self.service.busy:
+            self.service.abort()
+            self.service.wait(10.0)
+        self._server.should_exit = True
+        self._thread.join(10.0)

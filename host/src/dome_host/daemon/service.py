@@ -1,0 +1,125 @@
+"""The daemon's one capture at a time: start it on the rig, watch it, abort it, list sessions.
+
+The HTTP API (:mod:`dome_host.daemon.app`) is a thin layer over this class,
+so the same behaviour is reachable from tests without a network.  A capture
+runs on its own thread; the rig (simulated or real) is opened for it and
+closed after it, so a controller that reset between two sessions is found
+fresh by the next one.
+"""
+
+from __future__ import annotations
+
+import threading
+import time
+from dataclasses import fields
+from pathlib import Path
+
+from dome_host.catalog import Catalog, check_pseudonym
+from dome_host.daemon.rig import open_rig
+from dome_host.daemon.runner import CaptureJob, CaptureRequest, initial_state
+from dome_host.errors import DomeError, UsageError
+from dome_host.session.validate import validate_session
+
+def request_from_json(body: dict) -> CaptureRequest:
+    """A CaptureRequest from a JSON body; unknown keys are errors (config is strict)."""
+    known = {f.name for f in fields(CaptureRequest)}
+    unknown = set(body) - known
+    if unknown:
+        raise UsageError(f"unknown capture settings: {', '.join(sorted(unknown))}",
+                         hint=f"known settings: {', '.join(sorted(known))}")
+    body = dict(body)
+    for key in ("exposures_us", "leds"):
+        if body.get(key) is not None:
+            body[key] = tuple(int(x) for x in body[key])
+    return CaptureRequest(**body)
+
+
+class DaemonService:
+    def __init__(self, store: Path, rig_spec: str | None, rig_options: dict | None = None,
+                 url: str | None = None):
+        self.store = Path(store)
+        self.catalog = Catalog(self.store)
+        self.catalog.sync()
+        self.rig_spec, self.rig_options, self.url = rig_spec, dict(rig_options or {}), url
+        self.started = time.time()
+        self._lock = threading.Lock()
+        self._job: CaptureJob | None = None
+        self._thread: threading.Thread | None = None
+        self.last_result: dict | None = None
+        self.last_error: dict | None = None
+        self._version = 0
+
+    @property
+    def busy(self) -> bool:
+        return self._thread is not None and self._thread.is_alive()
+
+    def state(self) -> dict:
+        job = self._job
+        capture = job.snapshot() if job else initial_state()
+        if self.busy and capture["phase"] == "idle":
+            capture["phase"] = "starting"
+        return {"daemon": {"store": str(self.store), "rig": self.rig_spec, "busy": self.busy,
+                           "started": self.started, "version": self._version},
+                "capture": capture, "last_result": self.last_result, "last_error": self.last_error}
+
+    def start_capture(self, request: CaptureRequest) -> dict:
+        """Start a capture (or a resume) on its own thread; refuses when one runs already."""
+        with self._lock:
+            if self.busy:
+                raise UsageError("a capture is already running",
+                                 hint="wait for it to finish or abort it first")
+            if request.resume:
+                request.resume = self.catalog.find_session(request.resume)["folder"]
+            else:
+                check_pseudonym(request.subject)
+                self.catalog.sync()
+                self.catalog.calibration_for_capture(request.allow_stale_calibration)
+            job = CaptureJob(self.store, request, on_update=self._bump, lock_url=self.url)
+            self._job, self.last_result, self.last_error = job, None, None
+            self._thread = threading.Thread(target=self._run, args=(job,), name="capture", daemon=True)
+            self._thread.start()
+        return {"ok": True, "started": True, "resume": request.resume}
+
+    def _bump(self, _job) -> None:
+        self._version += 1
+
+    def _run(self, job: CaptureJob) -> None:
+        try:
+            with open_rig(self.rig_spec, self.rig_options) as handle:
+                self.last_result = job.run(handle)
+        except DomeError as err:
+            self.last_error = {"error": err.message, "hint": err.hint, "code": err.code}
+            if not job.snapshot()["faults"]:
+                job.add_fault(err.message, err.hint)
+            if job.snapshot()["phase"] in ("idle", "preparing"):
+                job.set_phase("failed")
+        except Exception as exc:        # a bug: keep the daemon up and say so
+            self.last_error = {"error": f"internal error: {type(exc).__name__}: {exc}", "hint":
+                               "the session folder keeps what was stored; report this", "code": 1}
+            job.add_fault(self.last_error["error"], self.last_error["hint"])
+            job.set_phase("failed")
+        finally:
+            self._bump(job)
+
+    def abort(self) -> dict:
+        job = self._job
+        if job is None or not self.busy:
+            return {"ok": True, "aborted": False, "reason": "no capture is running"}
+        job.abort()
+        return {"ok": True, "aborted": True}
+
+    def wait(self, timeout_s: float | None = None) -> bool:
+        thread = self._thread
+        if thread is not None:
+            thread.join(timeout_s)
+        return not self.busy
+
+    def sessions(self) -> list[dict]:
+        self.catalog.sync()
+        return self.catalog.sessions()
+
+    def session(self, ref: str, validate: bool = False) -> dict:
+        row = self.catalog.find_session(ref)
+        if validate:
+            row["validation"] = validate_session(Path(row["folder"]))
+        return row
