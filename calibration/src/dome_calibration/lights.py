@@ -12,8 +12,10 @@ camera's relative gain is the median over LEDs of q_cam / q_ref: processing
 then works in the reference camera's units throughout, which cancel in
 f_r = L / E.
 
-The per-LED beam-spread polynomial of the daily calibration refines this
-with the angular falloff; this module estimates the radiance at the target.
+This module estimates the radiance at the target from one pose, with no beam
+model (the quick check the demo day uses); the daily calibration's
+:mod:`dome_calibration.fluorilon` adds the beam-spread polynomial, several
+poses and the camera radiometry.
 """
 
 from __future__ import annotations

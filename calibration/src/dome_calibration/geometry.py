@@ -1,0 +1,166 @@
+"""Camera intrinsics and extrinsics from ChArUco views with OpenCV.
+
+The board is put on the numbered fixture positions of the target mount,
+whose poses in the dome frame are known (``CHARUCO_POSES``).  Each camera
+first gets its intrinsics from its views as independent planar views
+(``cv2.calibrateCamera``, Zhang's method); then every corner it saw, at its
+known world position, enters one joint refinement of K, distortion and the
+world-to-camera pose (a single non-planar "view" with the intrinsic guess),
+so the extrinsics are in the dome's frame directly.
+
+Board frame: the printed board's x runs right and y up when seen from the
+front (OpenCV's board y, which runs down the printed image, is flipped), the
+origin is the board centre and the normal points to the viewer.
+
+References
+----------
+Zhang, "A flexible new technique for camera calibration", IEEE PAMI 22(11),
+2000; Garrido-Jurado et al., "Automatic generation and detection of highly
+reliable fiducial markers under occlusion", Pattern Recognition 47(6), 2014;
+OpenCV ``aruco`` module (CharucoBoard, CharucoDetector).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from dome_calibration.targets import TargetPose, pose
+
+MIN_CORNERS = 8            # fewer corners in a view and its pose is not worth a view
+MIN_VIEWS = 3              # Zhang's method needs at least three planar views
+REPROJECTION_LIMIT_PX = 0.5   # a camera whose refined rms exceeds this fails the step
+MAX_VIEW_DEG = 60.0        # views more oblique than this localise corners worse (measured: 0.28 -> 0.13 px)
+
+
+@dataclass(frozen=True)
+class CharucoSpec:
+    """The printed board: ``squares`` (columns, rows), square and marker sides in mm."""
+
+    squares: tuple[int, int] = (7, 5)
+    square_mm: float = 40.0
+    marker_mm: float = 30.0
+    dictionary: int = cv2.aruco.DICT_4X4_50
+
+    def board(self) -> "cv2.aruco.CharucoBoard":
+        return cv2.aruco.CharucoBoard(self.squares, self.square_mm, self.marker_mm,
+                                      cv2.aruco.getPredefinedDictionary(self.dictionary))
+
+    @property
+    def size_mm(self) -> tuple[float, float]:
+        return self.squares[0] * self.square_mm, self.squares[1] * self.square_mm
+
+    def corners_target_mm(self) -> np.ndarray:
+        """Inner chessboard corners (N, 3) in the board frame (centre origin, y up, z = 0)."""
+        return self.opencv_to_target(self.board().getChessboardCorners())
+
+    def opencv_to_target(self, points: np.ndarray) -> np.ndarray:
+        """Board points (N, 3) from OpenCV's frame (origin top-left, y down) to the board frame."""
+        w, h = self.size_mm
+        p = np.asarray(points, float).reshape(-1, 3)
+        return np.column_stack([p[:, 0] - w / 2, h / 2 - p[:, 1], np.zeros(len(p))])
+
+
+CHARUCO = CharucoSpec()
+# fixture positions of the ChArUco board: turned about the vertical and tilted, so every
+# camera sees it at several angles
+CHARUCO_POSES: tuple[TargetPose, ...] = tuple(
+    pose(f"board{i}", (0.0, 0.0, 20.0), tilt_x_deg=tx, tilt_y_deg=ty)
+    for i, (tx, ty) in enumerate([(0, 0), (-30, 0), (30, 0), (-55, 0), (55, 0), (-70, 0), (70, 0),
+                                  (0, 25), (0, -25), (-40, 20), (40, 20), (-40, -20), (40, -20),
+                                  (15, 40), (-15, 40)]))
+
+
+@dataclass
+class Detection:
+    """Corners of one view: ``image_px`` (N, 2) as (u, v) and their ``target_mm`` (N, 3)."""
+
+    image_px: np.ndarray
+    target_mm: np.ndarray
+    pose: TargetPose
+
+
+def to_gray(image: np.ndarray) -> np.ndarray:
+    """8-bit grey (H, W) of a linear image (H, W[, C]), scaled to its 99.5th percentile."""
+    g = np.nan_to_num(np.asarray(image, float), nan=0.0)      # unusable (black or saturated) pixels: 0
+    g = g.mean(axis=-1) if g.ndim == 3 else g
+    top = np.percentile(g, 99.5)
+    return np.clip(255.0 * g / max(top, 1e-12), 0, 255).astype(np.uint8)
+
+
+def detect(image: np.ndarray, where: TargetPose, spec: CharucoSpec = CHARUCO) -> Detection | None:
+    """ChArUco corners in one linear image (H, W, C); None if fewer than ``MIN_CORNERS`` were found."""
+    detector = cv2.aruco.CharucoDetector(spec.board())
+    corners, ids, _, _ = detector.detectBoard(to_gray(image))
+    if ids is None or len(ids) < MIN_CORNERS:
+        return None
+    obj, img = spec.board().matchImagePoints(corners, ids)
+    return Detection(img.reshape(-1, 2).astype(float), spec.opencv_to_target(obj), where)
+
+
+@dataclass
+class CameraGeometry:
+    """Calibrated geometry of one camera: K (3, 3), dist (5,), R (3, 3) and t_mm (3,) world to camera."""
+
+    name: str
+    K: np.ndarray
+    dist: np.ndarray
+    R: np.ndarray
+    t_mm: np.ndarray
+    width: int
+    height: int
+    reprojection_rms_px: float
+    n_views: int
+    n_corners: int
+    residuals_px: np.ndarray        # (N, 2) of the joint fit, for the QC plot
+
+    def to_json(self) -> dict:
+        return {"name": self.name, "width": self.width, "height": self.height, "K": self.K.tolist(),
+                "R": self.R.tolist(), "t_mm": self.t_mm.tolist(), "dist": self.dist.tolist(),
+                "reprojection_rms_px": self.reprojection_rms_px, "views": self.n_views,
+                "corners": self.n_corners}
+
+
+class GeometryError(ValueError):
+    """Views that cannot calibrate a camera; the message says why and what to do."""
+
+
+def calibrate_geometry(name: str, detections: list[Detection], width: int, height: int) -> CameraGeometry:
+    """Intrinsics from planar views, then a joint refinement in the dome frame.
+
+    Parameters
+    ----------
+    detections : list of Detection, the views of this camera (at known poses)
+    width, height : int, image size in pixels
+    """
+    views = [d for d in detections if d is not None]
+    if len(views) < MIN_VIEWS:
+        raise GeometryError(f"camera {name} saw the ChArUco board in {len(views)} of the fixture "
+                            f"positions; it needs {MIN_VIEWS}: check that the board was on the fixture "
+                            "and that the camera's lens is clean and focused")
+    flags = cv2.CALIB_ZERO_TANGENT_DIST | cv2.CALIB_FIX_K3
+    obj = [d.target_mm.astype(np.float32) for d in views]
+    img = [d.image_px.astype(np.float32) for d in views]
+    _, K, dist, rvecs, _ = cv2.calibrateCamera(obj, img, (width, height), None, None, flags=flags)
+    # drop oblique views (angle between the board normal and the line of sight), then recalibrate
+    keep = [np.degrees(np.arccos(abs(cv2.Rodrigues(r)[0][2, 2]))) <= MAX_VIEW_DEG for r in rvecs]
+    if sum(keep) >= MIN_VIEWS and not all(keep):
+        views = [d for d, k in zip(views, keep) if k]
+        obj = [d.target_mm.astype(np.float32) for d in views]
+        img = [d.image_px.astype(np.float32) for d in views]
+        _, K, dist, _, _ = cv2.calibrateCamera(obj, img, (width, height), None, None, flags=flags)
+    world = np.concatenate([d.pose.to_world(d.target_mm) for d in views]).astype(np.float32)
+    pix = np.concatenate(img)
+    # joint refinement: every corner at its known dome position, one camera pose
+    ok, rvec, tvec = cv2.solvePnP(world, pix, K, dist, flags=cv2.SOLVEPNP_ITERATIVE)
+    flags_joint = flags | cv2.CALIB_USE_INTRINSIC_GUESS
+    _, K, dist, rvecs, tvecs = cv2.calibrateCamera([world], [pix], (width, height), K, dist,
+                                                   [rvec], [tvec], flags=flags_joint)
+    R, _ = cv2.Rodrigues(rvecs[0])
+    proj, _ = cv2.projectPoints(world, rvecs[0], tvecs[0], K, dist)
+    res = proj.reshape(-1, 2) - pix
+    rms = float(np.sqrt(np.mean(np.sum(res**2, axis=1))))
+    return CameraGeometry(name, K, dist.ravel()[:5], R, tvecs[0].ravel(), width, height, rms,
+                          len(views), len(pix), res)

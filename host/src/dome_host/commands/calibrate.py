@@ -1,0 +1,120 @@
+"""``dome calibrate daily|lights|cameras|fiber|report|status``: the daily calibration.
+
+``daily`` runs every step as a guided sequence with a verdict and reasons at
+each; ``lights``, ``cameras`` and ``fiber`` run their steps alone and take the
+rest from the set in force; ``report`` writes the QC page; ``status`` says
+whether capture may use the set in force (ok, stale or missing).
+
+The rig comes from a provider in the ``dome.calibration_rigs`` entry-point group
+(``--sim`` is the provider named ``sim``) or from ``--rig module:factory``;
+provider options are given as ``--rig-option key=value`` (values are JSON,
+else strings).  The host never imports the simulators.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+from dome_host.errors import DomeError, UsageError
+
+VERBS = {"daily": None, "lights": {"lights"}, "cameras": {"radiometry", "geometry", "colour"},
+         "fiber": {"fiber"}}
+
+
+def register(nouns) -> None:
+    parser = nouns.add_parser("calibrate", help="daily calibration: lights, cameras, fiber sensor, QC")
+    verbs = parser.add_subparsers(dest="verb", metavar="VERB")
+    verbs.required = True
+    helps = {"daily": "the whole routine, step by step, with a verdict",
+             "lights": "Fluorilon: LED radiance, beam polynomial, camera gains, drift",
+             "cameras": "caps, diffusers, ChArUco board, colour chart",
+             "fiber": "fiber sensor dark frames, flat reference, phantoms"}
+    for verb, text in helps.items():
+        sub = verbs.add_parser(verb, help=text)
+        _store_arg(sub)
+        sub.add_argument("--sim", action="store_true", help="use the rig provider 'sim' (group dome.calibration_rigs)")
+        sub.add_argument("--rig", help="rig provider: an entry-point name of group dome.calibration_rigs, or module:factory")
+        sub.add_argument("--rig-option", action="append", default=[], metavar="KEY=VALUE",
+                         help="option passed to the rig provider (repeatable)")
+        sub.set_defaults(handler=_run)
+    rep = verbs.add_parser("report", help="write the QC page (HTML) of the set in force")
+    _store_arg(rep)
+    rep.add_argument("--out", help="output file (default: <store>/calibration/report-<set>.html)")
+    rep.set_defaults(handler=_report)
+    st = verbs.add_parser("status", help="ok / stale / missing, with reasons")
+    _store_arg(st)
+    st.set_defaults(handler=_status)
+
+
+def _store_arg(p) -> None:
+    p.add_argument("--store", default="store", help="the store folder (default: ./store)")
+
+
+def _options(pairs: list[str]) -> dict:
+    out = {}
+    for pair in pairs:
+        if "=" not in pair:
+            raise UsageError(f"--rig-option {pair!r} is not KEY=VALUE")
+        k, v = pair.split("=", 1)
+        try:
+            out[k] = json.loads(v)
+        except json.JSONDecodeError:
+            out[k] = v
+    return out
+
+
+def _rig(args):
+    from dome_calibration.rig import RigNotFound, load_rig
+    name = args.rig or ("sim" if args.sim else None)
+    if name is None:
+        raise UsageError("say which rig to calibrate: --sim, or --rig NAME|module:factory",
+                         hint="the hardware rig provider is installed as an entry point of group dome.calibration_rigs")
+    try:
+        return load_rig(name, **_options(args.rig_option))
+    except RigNotFound as exc:
+        raise UsageError(str(exc), hint="the simulators package provides "
+                         "'sim = \"dome_sim.targets.provider:sim_rig\"' in [project.entry-points.\"dome.calibration_rigs\"]")
+    except TypeError as exc:
+        raise UsageError(f"the rig provider {name} rejected its options: {exc}")
+
+
+def _run(args):
+    from dome_calibration.daily import run_daily
+    rig = _rig(args)
+    store = Path(args.store)
+    only = VERBS[args.verb]
+    print(f"calibrating ({args.verb}) into {store / 'calibration'}", flush=True)
+    try:
+        ok, results, folder = run_daily(rig, store, only=only, echo=lambda s: print(s, flush=True))
+    except FileNotFoundError as exc:
+        raise DomeError(str(exc), hint="run `dome calibrate daily` first")
+    total = sum(r.wall_s for r in results)
+    warnings = sum(len(r.warnings) for r in results)
+    if not ok:
+        failed = results[-1]
+        raise DomeError(f"calibration FAILED at step {failed.name}: {'; '.join(failed.reasons)} "
+                        f"(record in {folder}; the set in force is unchanged)", hint=failed.fix)
+    print(f"verdict: PASS{f' with {warnings} warning(s)' if warnings else ''} in {total:.0f} s; "
+          f"new calibration set {folder}", flush=True)
+    return {"ok": True, "folder": str(folder), "warnings": warnings, "wall_s": total,
+            "steps": [{"name": r.name, "ok": r.ok} for r in results]}
+
+
+def _report(args):
+    from dome_calibration.report import write_report
+    try:
+        out = write_report(Path(args.store), Path(args.out) if args.out else None)
+    except FileNotFoundError as exc:
+        raise DomeError(str(exc), hint="run `dome calibrate daily` first")
+    print(f"QC page written to {out}")
+    return {"ok": True, "report": str(out)}
+
+
+def _status(args):
+    from dome_calibration.store import calibration_status
+    st = calibration_status(Path(args.store))
+    print(f"calibration: {st.state}")
+    for r in st.reasons:
+        print(f"  {r}")
+    return {"ok": bool(st), **st.to_json()}
