@@ -118,6 +118,6 @@ def demo_rig(n_leds: int = 24, n_cameras: int = 3, size_px: int = 160, seed: int
         cams.append(CameraSpec(name=f"cam{i:02d}", trigger_line=i, position_mm=pos,
                                look_at_mm=(0.0, 0.0, 0.0), focal_px=size_px * 7.0,
                                width=size_px, height=size_px,
-                               gain=1.3e6 * rng.uniform(0.9, 1.1),
+                               gain=6.5e5 * rng.uniform(0.9, 1.1),   # long exposure saturates highlights, not the whole face
                                device_tick_offset=int(rng.integers(1000, 9000))))
     return Rig(leds=leds, cameras=cams, seed=seed)

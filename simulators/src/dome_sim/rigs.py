@@ -21,12 +21,15 @@ import contextlib
 import tempfile
 from pathlib import Path
 
+import numpy as np
+
 from dome_host.mcu.sensor_head import McuSensorHead
 from dome_sim.dome import SimulatedDome
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject
 from dome_sim.rig import demo_rig
 from dome_sim.sensor_head.coupled import FirmwareCoupledFiberCamera
 from dome_sim.sensor_head.head import SensorHeadSim
+from dome_sim.sensor_head.media import TABLE1, SkinMedia, nominal_media
 
 SCENES = {"sphere": SphereSubject, "fluorilon": FluorilonTarget}
 
@@ -38,11 +41,28 @@ class SimRigHandle:
         self.trigger_lines = dome.trigger_lines
         self.led_channels = tuple(led.channel for led in rig.leds)
         self.sensor_head = McuSensorHead(dome.link)
-        self.fiber_sim = SensorHeadSim(rng=int(options.get("fiber_seed", 0)),
-                                       n_photons=int(options.get("fiber_photons", 200_000)))
+        self._fiber_seed = int(options.get("fiber_seed", 0))
+        self._fiber_photons = int(options.get("fiber_photons", 200_000))
+        self.fiber_sim = SensorHeadSim(rng=self._fiber_seed, n_photons=self._fiber_photons)
         self.fiber_camera = FirmwareCoupledFiberCamera(
             self.fiber_sim, self.sensor_head, time_scale=float(options.get("fiber_time_scale", 0.02)),
             leak_at_capture=options.get("fiber_leak_at_capture"))
+
+    def place_fiber_head(self, site: str) -> SkinMedia:
+        """Put the same head (same fibers, throughput, placement errors) on another site's skin.
+
+        The site's sigma_tr is drawn around the paper's Table 1 mean for that site
+        ("chin" is Table 1's "neck, below the chin"); the spread is a tenth of the
+        table's variance, in line with Fig. 11's extremes.
+        """
+        key = {"chin": "neck"}.get(site, site)
+        mean, var = (np.asarray(v, float) for v in TABLE1[key])
+        rng = np.random.default_rng([self._fiber_seed, sum(map(ord, key))])
+        sigma_tr = mean * np.exp(np.sqrt(0.1 * var) / mean * rng.standard_normal(mean.size))
+        media = nominal_media(sigma_tr_mm=sigma_tr)
+        self.fiber_sim = SensorHeadSim(media=media, rng=self._fiber_seed, n_photons=self._fiber_photons)
+        self.fiber_camera.sim = self.fiber_sim
+        return media
 
     def vacuum_kpa(self) -> float:
         """The suction the firmware's pump loop measures, kPa."""

@@ -86,7 +86,11 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
     from fiber_sensor.sequence import VacuumError, VacuumLostError
 
     manifest = json.loads((session / "session.json").read_text())
-    calibration = read_fiber_calibration(calibration_path)
+    try:
+        calibration = read_fiber_calibration(calibration_path)
+    except (OSError, ValueError) as exc:
+        raise UsageError(f"the fiber calibration {calibration_path} cannot be used: {exc}",
+                         hint="run 'dome calibrate fiber' for a new one; nothing was measured") from exc
     head = handle.sensor_head
     head.setpoint_kpa = setpoint_kpa
     site_dir = session / "fiber" / site

@@ -19,6 +19,7 @@ import numpy as np
 from dome_calibration.lights import fit_lights
 from dome_calibration.store import write_calibration
 from dome_calibration.targets import PlanarTarget
+from dome_host.commands.fiber import measure_with
 from dome_host.errors import CameraError
 from dome_host.session.capture import run_capture
 from dome_host.session.manifest import session_manifest
@@ -29,12 +30,13 @@ from skin_model.geometry.mesh import Mesh, write_obj
 from skin_model.hdr import merge_hdr
 from skin_model.io.session import Session
 from skin_model.pipeline.process import process_session
+from skin_model.pipeline.subsurface import subsurface_stage
 from dome_sim.demo.report import write_report
-from dome_sim.dome import SimulatedDome
+from dome_sim.rigs import provide
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject
-from dome_sim.rig import demo_rig
 
 SUBJECT_ID = "S0001"        # pseudonymous: the simulated sphere has no name
+FIBER_SITES = ("forehead", "cheek", "chin")
 
 
 @dataclass
@@ -94,7 +96,8 @@ def _capture(dome, store: Path, subject: str, plan: CapturePlan, calibration: di
     return writer.path, result
 
 
-def _calibrate(dome, rig, store: Path, settings: DemoSettings, prog: Progress) -> Path:
+def _calibrate(handle, rig, store: Path, settings: DemoSettings, prog: Progress) -> Path:
+    dome = handle.dome
     leds = tuple(l.channel for l in rig.leds)
     plan = CapturePlan(leds=leds, exposures_us=settings.exposures_us, trigger_lines=dome.trigger_lines)
     dome.set_scene(FluorilonTarget())
@@ -112,11 +115,22 @@ def _calibrate(dome, rig, store: Path, settings: DemoSettings, prog: Progress) -
     lights, report = fit_lights(hdr, cams, positions, PlanarTarget(), reference_camera=rig.cameras[0].name)
     folder = write_calibration(store, lights, cams_doc,
                                {"led_residual_rms": report.residual_rms, "flagged": report.flagged,
-                                "source_session": str(path)})
+                                "source_session": str(path),
+                                "fiber": "the sensor head's factory calibration"})
+    handle.write_fiber_factory_calibration(folder / "fiber.json")
     worst = max(report.residual_rms.values())
     print(f"      {len(lights.intensity)} LEDs fitted, worst cross-camera residual {worst:.2%}; "
           f"{len(report.flagged)} flagged", flush=True)
     return folder
+
+
+def _measure_fiber_sites(handle, session_path: Path, calib_folder: Path) -> dict:
+    results, media = {}, {}
+    for site in FIBER_SITES:
+        media[site] = handle.place_fiber_head(site)
+        results[site] = measure_with(handle, session_path, site, calib_folder / "fiber.json",
+                                     progress=lambda text: print("    " + text, flush=True))
+    return media
 
 
 def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict | None = None) -> Path:
@@ -124,14 +138,17 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     store = out / "store"
-    prog = Progress(total=6)
-    rig = demo_rig(settings.n_leds, settings.n_cameras, settings.size_px, settings.seed)
+    prog = Progress(total=8)
     subject = SphereSubject()
-    prog.stage(f"starting the simulated dome: native controller, {len(rig.cameras)} cameras, "
-               f"{len(rig.leds)} LEDs")
-    with SimulatedDome(rig, FluorilonTarget(), out / "rig", camera_faults=camera_faults) as dome:
+    options = {"n_leds": settings.n_leds, "n_cameras": settings.n_cameras, "size_px": settings.size_px,
+               "seed": settings.seed, "scene": "fluorilon", "workdir": str(out / "rig"),
+               "faults": camera_faults}
+    prog.stage(f"starting the simulated dome: native controller, {settings.n_cameras} cameras, "
+               f"{settings.n_leds} LEDs, fiber sensor head")
+    with provide(options) as handle:
+        dome, rig = handle.dome, handle.rig
         prog.stage("daily calibration: Fluorilon target under every LED")
-        calib_folder = _calibrate(dome, rig, store, settings, prog)
+        calib_folder = _calibrate(handle, rig, store, settings, prog)
         prog.stage(f"capturing subject {SUBJECT_ID}: {len(rig.leds)} LEDs x "
                    f"{len(settings.exposures_us)} exposures x {len(rig.cameras)} cameras")
         dome.set_scene(subject)
@@ -143,15 +160,31 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
                                         purpose="subject")
         print(f"      {result.frames_written} frames stored, {len(result.missing)} missing, "
               f"{result.passes} pass(es), {result.wall_s:.1f} s", flush=True)
+        prog.stage(f"fiber sensor at {', '.join(FIBER_SITES)}: suction by the controller's pump loop, "
+                   f"23 brackets each")
+        fiber_media = _measure_fiber_sites(handle, session_path, calib_folder)
     (session_path / "scan").mkdir()
     write_obj(session_path / "scan" / "mesh.obj", Mesh(*subject.scanner_mesh(settings.mesh_subdivisions)))
     update_json(session_path / "session.json", {"scan": "scan/mesh.obj"})
     (session_path / "truth").mkdir()
     (session_path / "truth" / "ground_truth.json").write_text(json.dumps(
-        {"subject": subject.truth(), "rig": rig.truth_json()}, indent=2))
+        {"subject": subject.truth(), "rig": rig.truth_json(), "fiber_skin": {site: _media_truth(m) for site, m in fiber_media.items()}},
+        indent=2, default=float))
     prog.stage("processing: HDR, lumitexels, albedo (Eq. 9), Torrance-Sparrow fit (Eq. 12-14)")
     summary = process_session(session_path, progress=lambda s: print("    " + s, flush=True))
+    derivatives = Path(summary["output"])
+    prog.stage("subsurface: sigma_tr per site, Eq. 16 inverted at sigma_tr_avg, face model package")
+    subsurface = subsurface_stage(session_path, np.asarray(summary["albedo_median"]))
+    (derivatives / "subsurface.json").write_text(json.dumps(subsurface, indent=2))
+    print(f"      sigma_a {np.round(subsurface['sigma_a'], 4).tolist()} mm^-1, sigma_s' "
+          f"{np.round(subsurface['sigma_s_prime'], 3).tolist()} mm^-1 (alpha_avg "
+          f"{np.round(subsurface['alpha_avg'], 3).tolist()})", flush=True)
     prog.stage("writing the report")
-    report = write_report(out / "report.html", session_path, Path(summary["output"]), subject, rig)
+    report = write_report(out / "report.html", session_path, derivatives, subject, rig)
     prog.stage(f"done: report at {report}")
     return report
+
+
+def _media_truth(media) -> dict:
+    return {k: np.asarray(v).tolist() for k, v in vars(media).items()
+            if isinstance(v, (np.ndarray, float, int, tuple, list))}

@@ -51,8 +51,8 @@ def _albedo_view(params: dict, cam_doc: dict, size: int) -> np.ndarray:
     depth = np.full(img.shape[:2], np.inf)
     ok = np.all(np.isfinite(params["albedo"]), axis=1)
     for (u, w), z, a in zip(np.rint(uv[ok]).astype(int), v[ok, 2], params["albedo"][ok]):
-        for du in (-1, 0, 1):
-            for dv in (-1, 0, 1):
+        for du in (-2, -1, 0, 1, 2):          # icosphere vertices are up to ~2 px apart here
+            for dv in (-2, -1, 0, 1, 2):
                 x, y = u + du, w + dv
                 if 0 <= x < img.shape[1] and 0 <= y < img.shape[0] and z < depth[y, x]:
                     depth[y, x], img[y, x] = z, a
@@ -68,6 +68,38 @@ def _row_html(r: dict) -> str:
     return (f"<tr><td>{html.escape(r['quantity'])}</td><td>{r['true']:.4f}</td>"
             f"<td>{r['recovered']:.4f}</td><td>{r['rel_error']:+.2%}</td><td>{tol}</td>"
             f"<td class='{cls}'>{verdict}</td></tr>")
+
+
+def _subsurface_html(derivatives: Path, truth: dict) -> str:
+    path = derivatives / "subsurface.json"
+    if not path.exists():
+        return "<h2>Subsurface</h2><p>No fiber measurement in this session.</p>"
+    sub = json.loads(path.read_text())
+    rows = []
+    for site, models in sub["sites"].items():
+        skin = truth.get("fiber_skin", {}).get(site, {})
+        sa, ssp = np.asarray(skin.get("sigma_a", np.nan)), np.asarray(skin.get("sigma_s_prime", np.nan))
+        true_st = np.broadcast_to(np.sqrt(3 * sa * (sa + ssp)), (3,))     # Weyrich 2006, Eq. 15
+        rows.append(f"<tr><td>{html.escape(site)}</td><td>truth (Monte Carlo medium)</td>"
+                    + "".join(f"<td>{v:.4f}</td>" for v in true_st) + "<td></td>" * 3 + "</tr>")
+        for model, st in models.items():
+            cells = "".join(f"<td>{v:.4f}</td>" for v in st)
+            bias = "".join(f"<td>{(v - t) / t:+.1%}</td>" for v, t in zip(st, true_st))
+            rows.append(f"<tr><td>{html.escape(site)}</td><td>{html.escape(model)}</td>{cells}{bias}</tr>")
+    truth_row = ""
+    derived = "".join(f"<tr><td>{name}</td>" + "".join(f"<td>{v:.4f}</td>" for v in sub[key]) + "</tr>"
+                      for name, key in (("alpha_avg", "alpha_avg"), ("sigma_tr used (mm^-1)", "sigma_tr"),
+                                        ("sigma_a (mm^-1)", "sigma_a"), ("sigma_s' (mm^-1)", "sigma_s_prime")))
+    return f"""<h2>Subsurface</h2>
+<p>sigma_tr (mm^-1) at each fiber site from the classic dipole and from photon beam diffusion (pbd), fitted to
+R(r) of the simulated head, whose skin profile comes from an independent Monte Carlo transport. The dipole's
+low bias is the known limitation of the diffusion dipole (docs/subsurface.md).</p>
+<table><tr><th>site</th><th>model</th><th>r</th><th>g</th><th>b</th><th>bias r</th><th>bias g</th><th>bias b</th></tr>
+{''.join(rows)}{truth_row}</table>
+<p>The face model's spatially uniform scattering parameters come from the average albedo by inverting Eq. 16
+at sigma_tr = {sub['sigma_tr_source']} average (Sec. 5.4); this subject's own forehead/cheek mean was
+{', '.join(f'{v:.4f}' for v in sub['sigma_tr_subject_forehead_cheek'])} mm^-1 ({sub['model']}).</p>
+<table><tr><th></th><th>r</th><th>g</th><th>b</th></tr>{derived}</table>"""
 
 
 def write_report(path: Path, session_path: Path, derivatives: Path, subject, rig) -> Path:
@@ -110,6 +142,7 @@ Torrance-Sparrow fit of Eq. 14 over all lumitexels (the per-vertex fits are show
 sees few highlights with {len(session.leds)} LEDs).</p>
 <h2>Images</h2>{figs}
 <figure><img src="{albedo_img}" width=240><figcaption>recovered per-vertex albedo, seen from {session.cameras[0]}</figcaption></figure>
+{_subsurface_html(derivatives, json.loads((session_path / "truth" / "ground_truth.json").read_text()))}
 <h2>Timings</h2><p>lumitexels {t['lumitexels_s']:.2f} s, albedo {t['albedo_s']:.2f} s, BRDF fits {t['brdf_s']:.2f} s,
 processing total {t['total_s']:.2f} s.</p>
 </body></html>"""
