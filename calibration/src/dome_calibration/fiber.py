@@ -17,6 +17,13 @@ median nominal radius (the bundle's layout is right on average; individual
 fibers are not).  A second phantom checks the calibration: its predicted
 fluxes must match the measured ones within ``PHANTOM_TOLERANCE``.
 
+Response.  :mod:`dome_calibration.fiber_head` runs these references on the
+head and adds the per-fiber response (counts/s per unit collected fraction
+of the source power) from the fit phantom's computed profile;
+:func:`sensor_document` / :func:`write_sensor_calibration` give the file the
+fiber measurement reads (schema ``facedome.fiber-calibration/1``), kept in
+``fiber.json`` under ``sensor``.
+
 References
 ----------
 Weyrich et al. 2006, Section 5.4 (the fiber sensor); EMVA Standard 1288
@@ -33,6 +40,7 @@ import numpy as np
 from scipy.optimize import brentq
 
 FIBER_SCHEMA = "facedome.fiber-daily/1"
+SENSOR_SCHEMA = "facedome.fiber-calibration/1"   # the measurement's file (fiber_sensor.calibration)
 PHANTOM_TOLERANCE = 0.05   # relative rms of the check phantom against prediction (shot noise + radius error)
 SPOT_WINDOW_PX = 4         # half-width of the window that sums a spot's flux and centroid
 
@@ -168,7 +176,7 @@ def fiber_radii(phantom_flux: np.ndarray, flat_flux: np.ndarray, profile, nomina
         return out
 
     # one global k such that the median radius shift is zero (radii grow with k: solve in log k)
-    k0 = np.median(ratio) / R(np.median(nominal))
+    k0 = np.nanmedian(ratio) / R(np.median(nominal))   # NaN: fibers the phantom could not expose
     log_k = brentq(lambda lk: np.nanmedian(radii(k0 * np.exp(lk)) - nominal), -2.0, 2.0, xtol=1e-6)
     return radii(k0 * np.exp(log_k))
 
@@ -185,22 +193,72 @@ def phantom_check(phantom_flux: np.ndarray, flat_flux: np.ndarray, radii_mm: np.
     return rel / scale - 1.0
 
 
+def sensor_document(*, source: str, channels, eta: float, radius_mm, core_diameter_mm: float,
+                    image_shape_px, spot_rc_px, spot_sigma_px, aperture_radius_px: float,
+                    response_counts_per_s, camera: dict) -> dict:
+    """The measurement's calibration document, schema ``facedome.fiber-calibration/1``
+    (the table in ``fiber_sensor.calibration``; this package does not import it).
+
+    ``spot_sigma_px`` may be one value for every fiber; ``camera`` needs
+    ``black_level_counts``, ``saturation_counts``, ``e_per_count``, ``read_noise_counts``,
+    ``bit_depth``.
+    """
+    r = np.asarray(radius_mm, float)
+    resp = np.asarray(response_counts_per_s, float)
+    rc = np.asarray(spot_rc_px, float)
+    sig = np.broadcast_to(np.asarray(spot_sigma_px, float), r.shape)
+    if resp.shape != (r.size, len(channels)) or rc.shape != (r.size, 2):
+        raise ValueError(f"response {resp.shape} / spots {rc.shape} do not match {r.size} fibers")
+    if np.any(np.diff(r) <= 0) or not np.all(resp > 0):
+        raise ValueError("radii must increase and responses be positive")
+    return {"schema": SENSOR_SCHEMA, "source": str(source), "channels": list(channels), "eta": float(eta),
+            "radius_mm": r.tolist(), "core_diameter_mm": float(core_diameter_mm),
+            "image_shape_px": [int(v) for v in image_shape_px], "spot_rc_px": rc.tolist(),
+            "spot_sigma_px": [float(v) for v in sig], "aperture_radius_px": float(aperture_radius_px),
+            "response_counts_per_s": resp.tolist(),
+            "camera": {"black_level_counts": float(camera["black_level_counts"]),
+                       "saturation_counts": float(camera["saturation_counts"]),
+                       "e_per_count": float(camera["e_per_count"]),
+                       "read_noise_counts": float(camera["read_noise_counts"]),
+                       "bit_depth": int(camera["bit_depth"])}}
+
+
 @dataclass
 class FiberCalibration:
+    """The daily fiber calibration; ``sensor`` is the measurement's document (schema
+    ``facedome.fiber-calibration/1``) when the step measured a response, else None."""
+
     dark: DarkModel
     spot_rc_px: np.ndarray        # (N, 2)
     throughput: np.ndarray        # (N, C)
     radius_mm: np.ndarray         # (N,)
     phantom_rms: float
+    sensor: dict | None = None
 
     def to_json(self) -> dict:
-        return {"schema": FIBER_SCHEMA, "dark": asdict(self.dark), "spot_rc_px": self.spot_rc_px.tolist(),
-                "throughput": self.throughput.tolist(), "radius_mm": self.radius_mm.tolist(),
-                "phantom_check_rms": self.phantom_rms}
+        doc = {"schema": FIBER_SCHEMA, "dark": asdict(self.dark), "spot_rc_px": self.spot_rc_px.tolist(),
+               "throughput": self.throughput.tolist(), "radius_mm": self.radius_mm.tolist(),
+               "phantom_check_rms": self.phantom_rms}
+        if self.sensor is not None:
+            doc["sensor"] = self.sensor
+        return doc
+
+    def sensor_json(self) -> dict:
+        """The schema-(a) document the fiber measurement reads (raises if not measured)."""
+        if self.sensor is None:
+            raise ValueError("this fiber calibration has no measured response (no phantom response step)")
+        return self.sensor
 
 
 def write_fiber_json(path: Path, calib: FiberCalibration) -> None:
     Path(path).write_text(json.dumps(calib.to_json(), indent=1))
+
+
+def write_sensor_calibration(path: Path, calib: FiberCalibration | dict) -> None:
+    """Write the file ``fiber_sensor.read_fiber_calibration`` reads (``fiber.json``'s
+    ``sensor`` part, or a document from :func:`sensor_document`)."""
+    doc = calib.sensor_json() if isinstance(calib, FiberCalibration) else calib
+    Path(path).write_text(json.dumps(doc, indent=1))
 
 
 def read_fiber_json(path: Path) -> FiberCalibration:
@@ -208,4 +266,4 @@ def read_fiber_json(path: Path) -> FiberCalibration:
     if doc.get("schema") != FIBER_SCHEMA:
         raise ValueError(f"{path}: not a {FIBER_SCHEMA} file")
     return FiberCalibration(DarkModel(**doc["dark"]), np.asarray(doc["spot_rc_px"]), np.asarray(doc["throughput"]),
-                            np.asarray(doc["radius_mm"]), float(doc["phantom_check_rms"]))
+                            np.asarray(doc["radius_mm"]), float(doc["phantom_check_rms"]), doc.get("sensor"))

@@ -78,4 +78,7 @@ def calibration_documents(state: dict, results: list) -> tuple:
     extra = {}
     if "fiber" in state:
         extra["fiber.json"] = state["fiber"].to_json()
+        if getattr(state["fiber"], "sensor", None):
+            # the file fiber_sensor.measure reads (schema facedome.fiber-calibration/1)
+            extra["fiber-sensor.json"] = state["fiber"].sensor_json()
     return lights, cameras_doc, extra, qc

@@ -88,6 +88,9 @@ class FiberCalibration:
         return float(np.pi * (0.5 * self.core_diameter_mm) ** 2)
 
 
+_SET_STAMP = frozenset({"uid", "time", "valid_hours"})
+
+
 def read_fiber_calibration(path: str | os.PathLike) -> FiberCalibration:
     """Read and validate a fiber calibration file.
 
@@ -100,6 +103,8 @@ def read_fiber_calibration(path: str | os.PathLike) -> FiberCalibration:
         doc = json.load(f)
     if doc.get("schema") != SCHEMA:
         raise ValueError(f"{path}: schema {doc.get('schema')!r}, expected {SCHEMA!r}")
+    # a calibration set stamps every file with its uid, time and validity (dome_calibration.store)
+    doc = {k: v for k, v in doc.items() if k not in _SET_STAMP}
     if set(doc) != _KEYS:
         raise ValueError(f"{path}: unknown keys {sorted(set(doc) - _KEYS)}, "
                          f"missing {sorted(_KEYS - set(doc))}")

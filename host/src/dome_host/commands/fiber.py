@@ -22,6 +22,7 @@ from dome_host.errors import DomeError, SafetyShutdown, UsageError
 from dome_host.mcu.sensor_head import McuSensorHead
 
 SITES = ("forehead", "cheek", "chin")
+FIBER_CALIBRATION_FILE = "fiber-sensor.json"     # written by the daily calibration's fiber step
 
 
 def register(nouns) -> None:
@@ -32,7 +33,7 @@ def register(nouns) -> None:
     m.add_argument("--site", required=True, choices=SITES)
     m.add_argument("--session", required=True, type=Path, help="the subject's session folder")
     m.add_argument("--fiber-calibration", type=Path,
-                   help="fiber.json (default: the one of the session's calibration set)")
+                   help="fiber-sensor.json (default: the one of the session's calibration set)")
     m.add_argument("--adaptive", action="store_true",
                    help="stop bracketing once every fiber is well exposed (faster, see docs/fiber-sensor.md)")
     m.add_argument("--temperature-c", type=float, default=20.0, help="fiber camera sensor temperature")
@@ -49,7 +50,7 @@ def _calibration_path(args) -> Path:
     if not folder:
         raise UsageError("the session names no calibration set, so no fiber calibration is known",
                          hint="give --fiber-calibration FILE or run 'dome calibrate fiber'")
-    path = args.session / folder / "fiber.json"
+    path = args.session / folder / FIBER_CALIBRATION_FILE
     if not path.exists():
         raise UsageError(f"the session's calibration set has no fiber calibration ({path})",
                          hint="run 'dome calibrate fiber' before measuring")

@@ -16,10 +16,11 @@ from pathlib import Path
 
 import numpy as np
 
+from dome_calibration.fiber_head import calibrate_head
 from dome_calibration.lights import fit_lights
 from dome_calibration.store import write_calibration
 from dome_calibration.targets import PlanarTarget
-from dome_host.commands.fiber import measure_with
+from dome_host.commands.fiber import FIBER_CALIBRATION_FILE, measure_with
 from dome_host.errors import CameraError
 from dome_host.session.capture import run_capture
 from dome_host.session.manifest import session_manifest
@@ -33,6 +34,7 @@ from skin_model.pipeline.process import process_session
 from skin_model.pipeline.subsurface import subsurface_stage
 from dome_sim.demo.report import write_report
 from dome_sim.rigs import provide
+from dome_sim.sensor_head.reference import SimReferenceHead
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject
 
 SUBJECT_ID = "S0001"        # pseudonymous: the simulated sphere has no name
@@ -113,11 +115,12 @@ def _calibrate(handle, rig, store: Path, settings: DemoSettings, prog: Progress)
             hdr[(cam, led)] = merge_hdr(frames, exposures_s, *levels[cam])
     positions = {l.channel: np.asarray(l.position_mm) for l in rig.leds}
     lights, report = fit_lights(hdr, cams, positions, PlanarTarget(), reference_camera=rig.cameras[0].name)
+    # the fiber head on its references: cap (darks), flat, two phantoms of certified optics
+    fiber_cal, _ = calibrate_head(SimReferenceHead(handle.fiber_sim))
     folder = write_calibration(store, lights, cams_doc,
                                {"led_residual_rms": report.residual_rms, "flagged": report.flagged,
-                                "source_session": str(path),
-                                "fiber": "the sensor head's factory calibration"})
-    handle.write_fiber_factory_calibration(folder / "fiber.json")
+                                "source_session": str(path), "fiber": fiber_cal.to_json()},
+                               extra={"fiber-sensor.json": fiber_cal.sensor_json()})
     worst = max(report.residual_rms.values())
     print(f"      {len(lights.intensity)} LEDs fitted, worst cross-camera residual {worst:.2%}; "
           f"{len(report.flagged)} flagged", flush=True)
@@ -128,7 +131,7 @@ def _measure_fiber_sites(handle, session_path: Path, calib_folder: Path) -> dict
     results, media = {}, {}
     for site in FIBER_SITES:
         media[site] = handle.place_fiber_head(site)
-        results[site] = measure_with(handle, session_path, site, calib_folder / "fiber.json",
+        results[site] = measure_with(handle, session_path, site, calib_folder / FIBER_CALIBRATION_FILE,
                                      progress=lambda text: print("    " + text, flush=True))
     return media
 
@@ -147,7 +150,7 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
                f"{settings.n_leds} LEDs, fiber sensor head")
     with provide(options) as handle:
         dome, rig = handle.dome, handle.rig
-        prog.stage("daily calibration: Fluorilon target under every LED")
+        prog.stage("daily calibration: Fluorilon target under every LED, fiber head on its references")
         calib_folder = _calibrate(handle, rig, store, settings, prog)
         prog.stage(f"capturing subject {SUBJECT_ID}: {len(rig.leds)} LEDs x "
                    f"{len(settings.exposures_us)} exposures x {len(rig.cameras)} cameras")
