@@ -21,3 +21,12 @@ from skin_model.subsurface import (
     scattering_from_albedo,
     sigma_tr,
 )
+
+# Geometry, normals, texture maps and model choice (Weyrich 2006, Secs. 4-5.3).
+from .geometry.atlas import build_atlas
+from .geometry.clean import CleanReport, clean_mesh
+from .geometry.ply import read_mesh, read_ply, write_ply
+from .geometry.subdivide import loop_step, subdivide_to
+from .maps import bake_vertex_values, push_pull, rasterize_atlas, read_exr, write_exr
+from .normals import (correct_normals, micro_normals, photometric_normals, refine_positions,
+                      vertex_adjacency)

@@ -39,46 +39,103 @@ class Lumitexels:
         return np.sum(np.all(np.isfinite(self.fr), axis=-1), axis=1)
 
 
-def build_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
-                     lights: LightCalibration, mesh: Mesh, normals: np.ndarray | None = None,
-                     progress=None) -> Lumitexels:
-    """Gather every vertex's BRDF samples. ``levels[camera] = (black_level, saturation)``."""
-    normals = mesh.vertex_normals() if normals is None else normals
+def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
+                   lights: LightCalibration, mesh: Mesh, normals: np.ndarray, leds: list,
+                   cam_names: list, unusable: dict, progress=None):
+    """Yield ``(camera index, fr (V, L, C), wo (V, 3))`` for every camera, one at a time.
+
+    Each (camera, LED) HDR image is merged once and sampled at every vertex;
+    only one camera's samples are held in memory.
+    """
     verts = mesh.vertices
-    V = len(verts)
-    leds = [l for l in session.leds if l in lights.positions_mm]
-    cam_names = [c for c in session.cameras if c in cameras]
-    slots = [(c, l) for c in cam_names for l in leds]
-    K, C = len(slots), 3
-    wi = np.full((V, K, 3), np.nan)
-    wo = np.full((V, K, 3), np.nan)
-    fr = np.full((V, K, C), np.nan)
+    V, L, C = len(verts), len(leds), 3
     min_cos = np.cos(np.radians(MAX_VIEW_DEG))
     lit = {l: visible_from(mesh, normals, lights.positions_mm[l]) for l in leds}
-    unusable = {}
-    k = 0
-    for c in cam_names:
+    done = 0
+    for ci, c in enumerate(cam_names):
         cam = cameras[c]
-        seen = visible_from(mesh, normals, cam.center_mm, min_cos=min_cos)
-        uv, _ = cam.project(verts)
+        fr = np.full((V, L, C), np.nan)
         to_cam = cam.center_mm - verts
         wo_c = to_cam / np.linalg.norm(to_cam, axis=1, keepdims=True)
-        black, sat = levels[c]
         gain = lights.camera_gain.get(c)
         if gain is None:
-            k += len(leds)
+            done += L
+            yield ci, fr, wo_c
             continue
-        for l in leds:
+        seen = visible_from(mesh, normals, cam.center_mm, min_cos=min_cos)
+        uv, _ = cam.project(verts)
+        black, sat = levels[c]
+        for li, l in enumerate(leds):
             frames, exposures_s = session.exposure_stack(c, l)
             hdr = merge_hdr(frames, exposures_s, black, sat)
             unusable[(c, l)] = float(np.mean(np.isnan(hdr[..., 0])))
-            L = bilinear_sample(hdr, uv) / gain
-            E, wi_l, cos_i = lights.irradiance(l, verts, normals)
-            use = seen & lit[l] & (cos_i > 0) & np.all(np.isfinite(L), axis=1)
-            fr[use, k] = L[use] / E[use]
-            wi[use, k] = wi_l[use]
-            wo[use, k] = wo_c[use]
-            k += 1
+            L_cam = bilinear_sample(hdr, uv) / gain
+            E, _, cos_i = lights.irradiance(l, verts, normals)
+            use = seen & lit[l] & (cos_i > 0) & np.all(np.isfinite(L_cam), axis=1)
+            fr[use, li] = L_cam[use] / E[use]                       # Weyrich 2006, Eq. 8
+            done += 1
             if progress:
-                progress(k, K)
-    return Lumitexels(normals, wi, wo, fr, slots, unusable)
+                progress(done, len(cam_names) * L)
+        yield ci, fr, wo_c
+
+
+def _light_directions(lights: LightCalibration, verts: np.ndarray, leds: list) -> np.ndarray:
+    """Unit directions (V, L, 3) from every vertex to every LED."""
+    to = np.stack([lights.positions_mm[l] for l in leds])[None, :, :] - verts[:, None, :]
+    return to / np.linalg.norm(to, axis=-1, keepdims=True)
+
+
+def _selection(session: Session, cameras: dict, lights: LightCalibration):
+    leds = [l for l in session.leds if l in lights.positions_mm]
+    cam_names = [c for c in session.cameras if c in cameras]
+    return leds, cam_names
+
+
+def build_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
+                     lights: LightCalibration, mesh: Mesh, normals: np.ndarray | None = None,
+                     progress=None) -> Lumitexels:
+    """Gather every vertex's BRDF samples in memory. ``levels[camera] = (black_level, saturation)``.
+
+    For faces of paper size use :func:`write_lumitexels`, which streams them to a
+    chunked store instead.
+    """
+    normals = mesh.vertex_normals() if normals is None else normals
+    leds, cam_names = _selection(session, cameras, lights)
+    V, L = len(mesh.vertices), len(leds)
+    slots = [(c, l) for c in cam_names for l in leds]
+    wi_l = _light_directions(lights, mesh.vertices, leds)
+    fr = np.full((V, len(cam_names), L, 3), np.nan)
+    wo = np.full((V, len(cam_names), 3), np.nan)
+    unusable: dict = {}
+    for ci, fr_c, wo_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
+                                         cam_names, unusable, progress):
+        fr[:, ci], wo[:, ci] = fr_c, wo_c
+    missing = ~np.all(np.isfinite(fr), axis=-1)
+    K = len(slots)
+    wi = np.where(missing[..., None], np.nan, wi_l[:, None]).reshape(V, K, 3)
+    wo_k = np.where(missing[..., None], np.nan, wo[:, :, None]).reshape(V, K, 3)
+    return Lumitexels(normals, wi, wo_k, fr.reshape(V, K, 3), slots, unusable)
+
+
+def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
+                     lights: LightCalibration, mesh: Mesh, store_path, normals: np.ndarray | None = None,
+                     chunk_vertices: int = 4096, progress=None):
+    """Gather every vertex's BRDF samples into a new chunked store, one camera at a time.
+
+    Returns
+    -------
+    skin_model.pipeline.chunks.LumitexelStore
+    """
+    from skin_model.pipeline.chunks import LumitexelStore
+
+    normals = mesh.vertex_normals() if normals is None else normals
+    leds, cam_names = _selection(session, cameras, lights)
+    store = LumitexelStore.create(store_path, mesh.vertices, normals, cam_names, leds,
+                                  chunk_vertices=chunk_vertices)
+    store.write_lights(_light_directions(lights, mesh.vertices, leds))
+    unusable: dict = {}
+    for ci, fr_c, wo_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
+                                         cam_names, unusable, progress):
+        store.write_camera(ci, fr_c, wo_c)
+    store.set_hdr_unusable(unusable)
+    return store

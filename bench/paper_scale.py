@@ -1,0 +1,196 @@
+"""The paper-scale run: 800k vertices, 150 LEDs, 16 cameras, ~900 samples per lumitexel.
+
+    uv run --frozen python bench/paper_scale.py --out /tmp/paper_scale
+
+Weyrich 2006, Sec. 5: a ~40k-triangle scan Loop-subdivided to 700k-900k
+vertices, 150 LEDs x 16 cameras, ~900 BRDF samples per lumitexel, maps at
+2048 x 2048.  Rendering the 4,800 frames of such a session (two exposures of
+2400 camera/LED pairs at 1300 px) and merging them would take hours on the
+2-core development machine, so the lumitexels are synthesised directly (and
+the script says so): for every vertex of the subdivided head of
+``dome_sim.subjects.head`` and every (camera, LED) of ``dome_sim.geodesic``'s
+paper rig, the sample of Eq. 8 is ``alpha / pi Ft Ft + f_sTS(rho_s, m)``
+(Eqs. 10, 12) with the region's Torrance-Sparrow parameters
+(``dome_sim.subjects.regions``), a per-vertex albedo, a normal perturbed by
+micro-geometry (``--normal-noise-deg``, default 1.5 degrees per axis, 2.1 rms tilt), and
+2 % multiplicative noise; a sample
+exists where the LED and the camera are within 80 degrees of the surface
+normal and the vertex faces them (no cast shadows are synthesised).
+
+The samples are streamed into the chunked Zarr store, then every stage of
+``dome process`` after the HDR merge runs on it: per-chunk albedo, Eq. 10,
+Torrance-Sparrow and Blinn-Phong fits, photometric stereo per camera,
+micro-normals; then the uniform fits, model choice per region, neighbour
+filling, blended and Nehab-corrected normals, refined positions, the atlas
+and the 2048 x 2048 EXR maps.  The last line printed is a JSON object with
+per-stage seconds, the peak RSS and errors against the synthetic truth.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import resource
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+
+from dome_sim.geodesic import paper_rig
+from dome_sim.subjects.head import R0_MM, head_geometry
+from dome_sim.subjects.regions import REGION_NAMES, region_labels, region_means
+from skin_model.brdf import fresnel_transmittance, torrance_sparrow
+from skin_model.fit.fill import fill_from_neighbours
+from skin_model.geometry.clean import clean_mesh
+from skin_model.geometry.mesh import Mesh
+from skin_model.geometry.subdivide import subdivide_to
+from skin_model.maps.face_maps import write_face_maps
+from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.process import _normals, select_models, uniform_fit
+from skin_model.pipeline.scaleout import map_chunks
+
+COS_80 = float(np.cos(np.radians(80.0)))
+
+
+def peak_rss_gb() -> float:
+    return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
+
+
+def unit(x):
+    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+
+
+def face_coords(vertices: np.ndarray) -> np.ndarray:
+    """Face coordinates (V, 2) mm of ``dome_sim.subjects.head`` for any point of the head."""
+    d = unit(vertices)
+    return np.stack([R0_MM * np.arctan2(d[:, 0], d[:, 2]), R0_MM * np.arcsin(d[:, 1])], axis=1)
+
+
+def synthesise(store: LumitexelStore, mesh: Mesh, truth: dict, leds: np.ndarray, cams: np.ndarray,
+               rng, block: int) -> None:
+    """Stream synthetic samples (Eqs. 8, 10, 12) into the store, ``block`` vertices at a time."""
+    V = len(mesh.vertices)
+    for s in range(0, V, block):
+        e = min(s + block, V)
+        p, n_mesh = mesh.vertices[s:e], truth["normals_mesh"][s:e]
+        n_true = truth["normals"][s:e]
+        wi = unit(leds[None] - p[:, None])                                   # (b, L, 3)
+        wo = unit(cams[None] - p[:, None])                                   # (b, C, 3)
+        wi_k, wo_k = wi[:, None], wo[:, :, None]                             # (b, 1, L, 3), (b, C, 1, 3)
+        nt = n_true[:, None, None]
+        ci, co = np.sum(nt * wi_k, -1), np.sum(nt * wo_k, -1)                # (b, C, L)
+        ci_m, co_m = np.sum(n_mesh[:, None, None] * wi_k, -1), np.sum(n_mesh[:, None, None] * wo_k, -1)
+        seen = (ci_m > COS_80) & (co_m > COS_80) & (ci > 0) & (co > 0)
+        ft = fresnel_transmittance(np.clip(ci, 0, 1)) * fresnel_transmittance(np.clip(co, 0, 1))
+        spec = torrance_sparrow(nt, wi_k, wo_k, truth["rho_s"][s:e, None, None], truth["m"][s:e, None, None])
+        f = truth["albedo"][s:e, None, None, :] / np.pi * ft[..., None] + spec[..., None]
+        # Eq. 8 divides by the irradiance of the *mesh* normal: L = f (n_true . wi) E0
+        f = f * (np.clip(ci, 0, None) / np.where(seen, ci_m, 1.0))[..., None]
+        f *= 1.0 + 0.02 * rng.standard_normal(f.shape)
+        f[~seen] = np.nan
+        store.write_block(s, f.astype(np.float32), wi, wo)
+
+
+def main() -> dict:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("--out", type=Path, default=Path("/tmp/paper_scale"))
+    ap.add_argument("--vertices", type=int, default=800_000)
+    ap.add_argument("--chunk-vertices", type=int, default=2048)
+    ap.add_argument("--uniform-lumitexels", type=int, default=4096)
+    ap.add_argument("--map-size", type=int, default=2048)
+    ap.add_argument("--keep", action="store_true", help="keep the lumitexel store afterwards")
+    ap.add_argument("--normal-noise-deg", type=float, default=1.5,
+                    help="per-axis tilt of the true normals from the mesh's (micro-geometry), degrees")
+    args = ap.parse_args()
+    print("paper-scale run: lumitexels are SYNTHESISED directly (Eqs. 8, 10, 12), not rendered "
+          "from 4,800 frames and HDR-merged", flush=True)
+    rng = np.random.default_rng(0)
+    t, times = time.perf_counter(), {}
+    g = head_geometry()
+    mesh, report = clean_mesh(Mesh(g.vertices_mm, g.faces))
+    times["clean_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    mesh = subdivide_to(mesh, args.vertices)
+    times["subdivide_s"] = time.perf_counter() - t
+    V = len(mesh.vertices)
+    print(f"mesh: {report.faces_in} triangles -> {V} vertices in {times['subdivide_s']:.1f} s", flush=True)
+
+    rig = paper_rig(seed=0)
+    leds = np.array([l.position_mm for l in rig.leds], float)
+    cams = np.array([c.position_mm for c in rig.cameras], float)
+    labels = region_labels(face_coords(mesh.vertices)).astype(np.int64)
+    means = region_means()
+    n_mesh = mesh.vertex_normals()
+    tilt = np.radians(args.normal_noise_deg) * rng.normal(size=(V, 3))     # per axis; rms tilt x sqrt(2)
+    truth = {"normals_mesh": n_mesh, "normals": unit(n_mesh + tilt),
+             "rho_s": means[labels, 0], "m": means[labels, 1],
+             "albedo": np.array([0.62, 0.45, 0.36]) * rng.uniform(0.9, 1.1, (V, 1))}
+    args.out.mkdir(parents=True, exist_ok=True)
+    store_path = args.out / "lumitexels.zarr"
+    if store_path.exists():
+        shutil.rmtree(store_path)
+    t = time.perf_counter()
+    store = LumitexelStore.create(store_path, mesh.vertices, n_mesh, [c.name for c in rig.cameras],
+                                  [l.channel for l in rig.leds], chunk_vertices=args.chunk_vertices)
+    synthesise(store, mesh, truth, leds, cams, rng, args.chunk_vertices)
+    times["synthesise_store_s"] = time.perf_counter() - t
+    samples = store.samples()
+    disk_gb = sum(f.stat().st_size for f in store_path.rglob("*") if f.is_file()) / 1e9
+    print(f"store: {V} lumitexels, median {np.median(samples):.0f} samples, {disk_gb:.1f} GB on disk, "
+          f"{times['synthesise_store_s']:.0f} s; peak RSS {peak_rss_gb():.2f} GB", flush=True)
+
+    t = time.perf_counter()
+    k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
+    r = map_chunks(store, {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)},
+                   progress=lambda d, n: print(f"  chunk {d}/{n}", flush=True) if d % 50 == 0 or d == n else None)
+    times["chunk_stages_s"] = time.perf_counter() - t
+    times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
+    t = time.perf_counter()
+    uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool))
+    choices = select_models(r, labels, REGION_NAMES)
+    times["uniform_and_selection_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    nrm = _normals(mesh, r, refine=True)
+    ok = (r["ts_status"] == 0) & (r["ts_rho_s"] <= 9.8)
+    rho_f, _ = fill_from_neighbours(nrm["avg"], r["ts_rho_s"], ok)
+    m_f, _ = fill_from_neighbours(nrm["avg"], r["ts_shape"], ok, log=True)
+    times["normals_fill_positions_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    groups = {"albedo": {f"albedo.{c}": r["albedo"][:, k] for k, c in enumerate("RGB")},
+              "specular": {"ts.rho_s": rho_f, "ts.m": m_f},
+              "normals": {f"normal.{a}": nrm["corrected"][:, k] for k, a in enumerate("XYZ")}}
+    maps = write_face_maps(args.out, mesh, groups, size=args.map_size)
+    times["maps_s"] = time.perf_counter() - t
+
+    def rel(est, tru, mask):
+        return float(np.nanmedian(np.abs(est[mask] / tru[mask] - 1)))
+
+    ang = np.degrees(np.arccos(np.clip(np.sum(nrm["corrected"] * truth["normals"], 1), -1, 1)))
+    result = {
+        "vertices": V, "leds": len(leds), "cameras": len(cams),
+        "samples_per_lumitexel_median": float(np.median(samples)),
+        "samples_per_lumitexel_p95": float(np.percentile(samples, 95)),
+        "store_gb_on_disk": disk_gb, "chunks": len(store.ranges()), "chunk_vertices": args.chunk_vertices,
+        "seconds": times, "total_s": float(sum(v for k, v in times.items() if not k.startswith("in_chunks_"))),
+        "peak_rss_gb": peak_rss_gb(),
+        "errors_vs_truth": {
+            "albedo_median_rel": rel(r["albedo"], truth["albedo"], r["usable"]),
+            "rho_s_median_rel": rel(r["ts_rho_s"], truth["rho_s"], ok),
+            "m_median_rel": rel(r["ts_shape"], truth["m"], ok),
+            "normal_corrected_deg_median": float(np.nanmedian(ang)),
+        },
+        "fitted_fraction": float(ok.mean()),
+        "uniform_ts": {"rho_s": float(uniform.rho_s), "m": float(uniform.m)},
+        "model_choice": {c.region: c.chosen for _, c, _ in choices},
+        "maps": {k: maps[k] for k in ("files", "size", "charts", "coverage")},
+        "positions_cg_iterations": nrm["refined"].iterations,
+    }
+    if not args.keep:
+        shutil.rmtree(store_path)
+    print(json.dumps(result))
+    return result
+
+
+if __name__ == "__main__":
+    main()

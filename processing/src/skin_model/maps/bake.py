@@ -1,0 +1,115 @@
+"""Baking per-vertex values into texture maps through the atlas.
+
+Each texel whose centre lies in a triangle of the atlas takes the
+barycentric interpolation of that triangle's vertex values; the texels in
+the gutters and any texel next to a missing (NaN) vertex value are then
+filled by push-pull (Weyrich 2006, Sec. 4: "The data is densely
+interpolated using push-pull interpolation into texture maps of 2048x2048
+resolution").  The rasterisation is done once per atlas
+(:func:`rasterize_atlas`) and reused for every quantity.
+
+References
+----------
+.. [Weyrich 2006] T. Weyrich et al., ACM TOG 25(3), 2006, Sec. 4.
+.. [Gortler 1996] S. Gortler et al., "The Lumigraph", SIGGRAPH 1996.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numba
+import numpy as np
+
+from skin_model.geometry.atlas import Atlas
+from skin_model.maps.pushpull import push_pull
+
+
+@numba.njit(cache=True)
+def _raster_uv(uv: np.ndarray, size: int, face_id: np.ndarray, bary: np.ndarray) -> None:
+    """Scan-convert triangles ``uv`` (F, 3, 2) into texel face ids and barycentrics."""
+    for f in range(uv.shape[0]):
+        x0, y0 = uv[f, 0, 0] * size - 0.5, uv[f, 0, 1] * size - 0.5
+        x1, y1 = uv[f, 1, 0] * size - 0.5, uv[f, 1, 1] * size - 0.5
+        x2, y2 = uv[f, 2, 0] * size - 0.5, uv[f, 2, 1] * size - 0.5
+        area = (x1 - x0) * (y2 - y0) - (x2 - x0) * (y1 - y0)
+        if abs(area) < 1e-14:
+            continue
+        lo_x = max(int(np.ceil(min(x0, x1, x2))), 0)
+        hi_x = min(int(np.floor(max(x0, x1, x2))), size - 1)
+        lo_y = max(int(np.ceil(min(y0, y1, y2))), 0)
+        hi_y = min(int(np.floor(max(y0, y1, y2))), size - 1)
+        for py in range(lo_y, hi_y + 1):
+            for px in range(lo_x, hi_x + 1):
+                w0 = ((x1 - px) * (y2 - py) - (x2 - px) * (y1 - py)) / area
+                w1 = ((x2 - px) * (y0 - py) - (x0 - px) * (y2 - py)) / area
+                w2 = 1.0 - w0 - w1
+                if w0 < -1e-9 or w1 < -1e-9 or w2 < -1e-9:
+                    continue
+                face_id[py, px] = f
+                bary[py, px, 0] = w0
+                bary[py, px, 1] = w1
+                bary[py, px, 2] = w2
+
+
+@dataclass
+class AtlasRaster:
+    """Which triangle covers each texel.
+
+    Attributes
+    ----------
+    face_id : ndarray of shape (H, W), int32
+        Face index, -1 in gutters.
+    bary : ndarray of shape (H, W, 3), float32
+        Barycentric weights of the face's corners.
+    """
+
+    face_id: np.ndarray
+    bary: np.ndarray
+
+    @property
+    def coverage(self) -> float:
+        """Fraction of texels inside a chart."""
+        return float(np.mean(self.face_id >= 0))
+
+
+def rasterize_atlas(atlas: Atlas, size: int | None = None) -> AtlasRaster:
+    """Rasterise an atlas at ``size`` x ``size`` texels (default: the atlas's size)."""
+    size = int(size or atlas.size)
+    face_id = np.full((size, size), -1, np.int32)
+    bary = np.zeros((size, size, 3), np.float32)
+    _raster_uv(np.ascontiguousarray(atlas.uv, dtype=np.float64), size, face_id, bary)
+    return AtlasRaster(face_id, bary)
+
+
+def bake_vertex_values(faces: np.ndarray, raster: AtlasRaster, values: np.ndarray,
+                       fill: bool = True) -> np.ndarray:
+    """Interpolate per-vertex ``values`` into a map, then push-pull the rest.
+
+    Parameters
+    ----------
+    faces : ndarray of shape (F, 3)
+        The mesh's faces (the atlas's corners refer to them).
+    raster : AtlasRaster
+    values : ndarray of shape (V,) or (V, C)
+        NaN marks a vertex without a value; texels touching it are filled.
+    fill : bool, default True
+        Push-pull the gutters and missing texels; otherwise they are NaN.
+
+    Returns
+    -------
+    ndarray of shape (H, W) or (H, W, C), float32
+    """
+    vals = np.asarray(values, dtype=np.float64)
+    flat = vals.reshape(len(vals), -1)
+    inside = raster.face_id >= 0
+    fid = raster.face_id[inside]
+    corners = np.asarray(faces)[fid]                                   # (T, 3)
+    w = raster.bary[inside].astype(np.float64)
+    texel = np.einsum("tk,tkc->tc", w, flat[corners])
+    out = np.full(raster.face_id.shape + (flat.shape[1],), np.nan)
+    out[inside] = texel
+    if fill:
+        known = np.all(np.isfinite(out), axis=-1)
+        out = push_pull(out, known.astype(np.float64))
+    return out.reshape(raster.face_id.shape + vals.shape[1:]).astype(np.float32)

@@ -1,0 +1,93 @@
+"""Push-pull interpolation: filling the empty texels of a sparsely known map.
+
+The paper densely interpolates per-vertex data "using push-pull
+interpolation into texture maps of 2048x2048 resolution" (Weyrich 2006,
+Sec. 4), the pull-push algorithm of Gortler et al. 1996 (The Lumigraph,
+Sec. 3.2): *pull* builds a pyramid of weighted averages, each coarser
+texel the weight-normalised mean of its 2x2 children with weight
+``min(1, sum w)``; *push* fills each finer level from the coarser one where
+its own weight is below one, ``v = w v + (1 - w) v_coarse``.  Known texels
+(weight 1) are returned unchanged; every texel ends with a value when any
+texel had weight.
+
+References
+----------
+.. [Gortler 1996] S. Gortler, R. Grzeszczuk, R. Szeliski, M. Cohen,
+   "The Lumigraph", SIGGRAPH 1996, Sec. 3.2 (pull-push).
+.. [Weyrich 2006] T. Weyrich et al., ACM TOG 25(3), 2006, Sec. 4.
+"""
+
+from __future__ import annotations
+
+import numba
+import numpy as np
+
+
+@numba.njit(cache=True, parallel=True)
+def _pull(values: np.ndarray, weights: np.ndarray):
+    """One pull level: 2x2 weight-normalised means (H/2, W/2, C), weights ``min(1, sum w)``."""
+    h, w, c = values.shape
+    ho, wo = (h + 1) // 2, (w + 1) // 2
+    out_v = np.zeros((ho, wo, c), values.dtype)
+    out_w = np.zeros((ho, wo), weights.dtype)
+    for i in numba.prange(ho):
+        for j in range(wo):
+            s_w = 0.0
+            for di in range(2):
+                for dj in range(2):
+                    y, x = 2 * i + di, 2 * j + dj
+                    if y < h and x < w and weights[y, x] > 0:
+                        s_w += weights[y, x]
+                        for k in range(c):
+                            out_v[i, j, k] += weights[y, x] * values[y, x, k]
+            if s_w > 0:
+                for k in range(c):
+                    out_v[i, j, k] /= s_w
+            out_w[i, j] = min(s_w, 1.0)
+    return out_v, out_w
+
+
+@numba.njit(cache=True, parallel=True)
+def _push(values: np.ndarray, weights: np.ndarray, coarse: np.ndarray) -> np.ndarray:
+    """One push level: ``v = w v + (1 - w) v_coarse`` with the coarse parent of each texel."""
+    h, w, c = values.shape
+    out = np.empty_like(values)
+    for i in numba.prange(h):
+        for j in range(w):
+            a = weights[i, j]
+            for k in range(c):
+                up = coarse[i // 2, j // 2, k]
+                out[i, j, k] = up if a <= 0.0 else a * values[i, j, k] + (1.0 - a) * up
+    return out
+
+
+def push_pull(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
+    """Fill texels of weight < 1 from coarser averages of the known ones.
+
+    Parameters
+    ----------
+    values : ndarray of shape (H, W) or (H, W, C)
+        Map values; never read (may be NaN) where ``weights`` is 0.
+    weights : ndarray of shape (H, W)
+        Confidence in [0, 1]: 1 known, 0 unknown.
+
+    Returns
+    -------
+    ndarray of the shape of ``values``, float64
+        Known texels unchanged; the others interpolated. All NaN if no
+        texel had weight.
+    """
+    values = np.asarray(values, dtype=np.float64)
+    weights = np.clip(np.asarray(weights, dtype=np.float64), 0.0, 1.0)
+    if weights.shape != values.shape[:2]:
+        raise ValueError(f"weights {weights.shape} must match the map's (H, W) {values.shape[:2]}")
+    if not np.any(weights > 0):
+        return np.full(values.shape, np.nan)
+    v3 = values.reshape(values.shape[:2] + (-1,))          # texels of weight 0 are never read
+    levels = [(v3, weights)]
+    while max(levels[-1][1].shape) > 1:                            # Gortler 1996: pull
+        levels.append(_pull(*levels[-1]))
+    filled = levels[-1][0]
+    for v, w in reversed(levels[:-1]):                             # Gortler 1996: push
+        filled = _push(v, w, filled)
+    return filled.reshape(values.shape)

@@ -1,0 +1,265 @@
+"""Photometric stereo per camera from the lumitexel samples (Weyrich 2006, Sec. 5.1).
+
+For the diffuse part of Eq. 10 the BRDF sample of Eq. 8 obeys::
+
+    f_r cos(theta_i, mesh) = alpha / pi Ft(wi) Ft(wo) (n . wi)
+
+because Eq. 8 divided the radiance by the irradiance computed with the
+*mesh* normal.  So ``b = f_r cos(theta_i, mesh) / (Ft(wi) Ft(wo))`` is linear
+in ``g = alpha / pi n``: ``b = wi . g``, a 3-unknown least-squares problem
+per vertex and camera (one camera's samples share ``wo``, so each camera
+gives its own normal map, as in the paper).
+
+Skin is not Lambertian: highlights make some samples too bright, attached
+and cast shadows (and registration errors at silhouettes) too dark.
+Barsky and Petrou 2001 choose, among four lights, the subset consistent
+with a Lambertian surface.  With ~150 lights per camera the same idea is a
+robust fit: samples in the specular lobe (half-vector within
+``highlight_deg`` of the mesh normal) and the brightest ``trim_high`` and
+darkest ``trim_low`` fractions of the rest are set aside, then iteratively reweighted least squares
+with Tukey's biweight (scale from the median absolute residual) rejects the
+remaining inconsistent samples.  ``Ft`` and the cones are first evaluated
+with the mesh normal, then again with the estimate (``n_outer`` rounds).
+
+References
+----------
+.. [Weyrich 2006] T. Weyrich et al., ACM TOG 25(3), 2006, Sec. 5.1.
+.. [Barsky 2001] S. Barsky, M. Petrou, "Colour photometric stereo:
+   simultaneous reconstruction of local gradient and colour of rough
+   textured surfaces", ICCV 2001 (and PAMI 25(10), 2003).
+.. [Woodham 1980] R. Woodham, "Photometric method for determining surface
+   orientation from multiple images", Opt. Eng. 19(1), 1980.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+from numba import njit, prange
+
+from skin_model.brdf.fresnel import ETA_SKIN, fresnel_scalar
+
+
+@dataclass
+class PhotometricNormals:
+    """Per-camera photometric stereo results; NaN where a camera gave no normal.
+
+    Attributes
+    ----------
+    normals : ndarray of shape (V, C, 3)
+        Unit normal per vertex and camera.
+    albedo : ndarray of shape (V, C)
+        ``pi |g|``, the Lambertian albedo of the grey samples used.
+    view : ndarray of shape (V, C, 3)
+        Unit direction to the camera.
+    rms : ndarray of shape (V, C)
+        Robust residual rms of the kept samples relative to their mean ``b``.
+    used : ndarray of shape (V, C), int32
+        Samples with non-negligible IRLS weight.
+    """
+
+    normals: np.ndarray
+    albedo: np.ndarray
+    view: np.ndarray
+    rms: np.ndarray
+    used: np.ndarray
+
+    def blend_weights(self) -> np.ndarray:
+        """cos(camera, normal) per vertex and camera (V, C), 0 where no normal (Sec. 5.1)."""
+        w = np.einsum("vcj,vcj->vc", np.nan_to_num(self.normals), np.nan_to_num(self.view))
+        return np.where(np.isfinite(self.normals[..., 0]), np.clip(w, 0.0, 1.0), 0.0)
+
+
+@njit(cache=True)
+def _solve3(m, r):
+    """Solve the symmetric 3x3 system ``m g = r`` by Cramer's rule; NaN if near-singular."""
+    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
+    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
+    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
+    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
+    tr = m[0, 0] + m[1, 1] + m[2, 2]
+    g = np.full(3, np.nan)
+    if not det > 1e-9 * tr * tr * tr:
+        return g
+    c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
+    c12 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
+    c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
+    g[0] = (c00 * r[0] + c01 * r[1] + c02 * r[2]) / det
+    g[1] = (c01 * r[0] + c11 * r[1] + c12 * r[2]) / det
+    g[2] = (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
+    return g
+
+
+@njit(cache=True)
+def _dot(a, b):
+    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
+
+
+@njit(cache=True)
+def _ps_one(n_mesh, nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, min_samples,
+            cos_h_max, cos_max, res_out):
+    """One vertex and camera: robust Lambertian fit with Ft and the cones taken at ``nref``.
+
+    Returns ``g`` (3,) (NaN if declined); ``res_out`` gets (rms, used).
+    """
+    K = e - s
+    b = np.empty(K)
+    idx = np.empty(K, np.int64)
+    in_lobe = np.zeros(K, np.bool_)
+    cnt = 0
+    n_out = 0
+    for k in range(s, e):
+        if not (np.isfinite(fr[k]) and np.isfinite(wi[k, 0])):
+            continue
+        ci, co = _dot(nref, wi[k]), _dot(nref, wo[k])
+        if ci <= cos_max or co <= cos_max:                     # grazing: Eq. 14's 80 degree rule
+            continue
+        h = wi[k] + wo[k]
+        lobe = _dot(nref, h) / np.sqrt(_dot(h, h)) > cos_h_max
+        ft = (1.0 - fresnel_scalar(min(ci, 1.0), eta)) * (1.0 - fresnel_scalar(min(co, 1.0), eta))
+        b[cnt] = fr[k] * _dot(n_mesh, wi[k]) / ft             # Eq. 8 divided by the mesh cosine
+        idx[cnt] = k
+        in_lobe[cnt] = lobe
+        n_out += 0 if lobe else 1
+        cnt += 1
+    g = np.full(3, np.nan)
+    res_out[0], res_out[1] = np.nan, 0.0
+    if n_out >= 2 * min_samples:                               # set the specular lobe aside
+        m = 0
+        for j in range(cnt):
+            if not in_lobe[j]:
+                b[m], idx[m] = b[j], idx[j]
+                m += 1
+        cnt = m
+    if cnt < min_samples:
+        return g
+    order = np.argsort(b[:cnt])                                # Barsky 2001: drop shadow / highlight
+    lo, hi = int(trim_low * cnt), cnt - int(trim_high * cnt)
+    if hi - lo < min_samples:
+        return g
+    keep = order[lo:hi]
+    nk = hi - lo
+    w = np.ones(nk)
+    res = np.empty(nk)
+    for it in range(n_iter + 1):
+        mat = np.zeros((3, 3))
+        r = np.zeros(3)
+        for j in range(nk):
+            k = idx[keep[j]]
+            for p in range(3):
+                r[p] += w[j] * b[keep[j]] * wi[k, p]
+                for q in range(3):
+                    mat[p, q] += w[j] * wi[k, p] * wi[k, q]
+        g = _solve3(mat, r)
+        if not np.isfinite(g[0]):
+            return g
+        for j in range(nk):
+            res[j] = b[keep[j]] - _dot(g, wi[idx[keep[j]]])
+        scale = 1.4826 * np.median(np.abs(res)) + 1e-12
+        used, ssq, mean_b = 0, 0.0, 0.0
+        for j in range(nk):                                    # Tukey biweight, c = 4.685
+            u = res[j] / (4.685 * scale)
+            w[j] = (1.0 - u * u) ** 2 if abs(u) < 1.0 else 0.0
+            if w[j] > 0.01:
+                used += 1
+                ssq += res[j] * res[j]
+                mean_b += b[keep[j]]
+        res_out[0] = np.sqrt(ssq / max(used, 1)) / (mean_b / max(used, 1) + 1e-30)
+        res_out[1] = used
+    return g
+
+
+@njit(parallel=True, cache=True)
+def _ps_kernel(n, wi, wo, fr, cam_start, eta, trim_low, trim_high, n_iter, min_samples, cos_h_max,
+               cos_max, n_outer, out_n, out_a, out_view, out_rms, out_used):
+    V = n.shape[0]
+    C = cam_start.shape[0] - 1
+    for v in prange(V):
+        res = np.zeros(2)
+        for c in range(C):
+            s, e = cam_start[c], cam_start[c + 1]
+            for k in range(s, e):
+                if np.isfinite(wo[v, k, 0]):
+                    out_view[v, c, :] = wo[v, k, :]
+                    break
+            nref = n[v].copy()
+            for outer in range(n_outer):                       # re-take Ft and cones at the estimate
+                g = _ps_one(n[v], nref, wi[v], wo[v], fr[v], s, e, eta, trim_low, trim_high, n_iter,
+                            min_samples, cos_h_max, cos_max, res)
+                norm = np.sqrt(_dot(g, g))
+                if not (np.isfinite(norm) and norm > 0.0):
+                    break
+                nref = g / norm
+                out_n[v, c, :] = nref
+                out_a[v, c] = np.pi * norm
+                out_rms[v, c] = res[0]
+                out_used[v, c] = int(res[1])
+
+
+def camera_starts(slots: list) -> tuple[list, np.ndarray]:
+    """Cameras in slot order and the offsets (C + 1,) of their contiguous slot ranges."""
+    names, starts = [], []
+    for k, (cam, _) in enumerate(slots):
+        if not names or names[-1] != cam:
+            names.append(cam)
+            starts.append(k)
+    if len(set(names)) != len(names):
+        raise ValueError("lumitexel slots must be grouped by camera (camera-major order)")
+    return names, np.asarray(starts + [len(slots)], dtype=np.int64)
+
+
+def photometric_normals(n, wi, wo, fr, cam_start, eta: float = ETA_SKIN, trim_low: float = 0.1,
+                        trim_high: float = 0.2, n_iter: int = 3, min_samples: int = 6,
+                        highlight_deg: float = 30.0, max_angle_deg: float = 80.0,
+                        n_outer: int = 3) -> PhotometricNormals:
+    """Robust Lambertian photometric stereo of every vertex, per camera.
+
+    Parameters
+    ----------
+    n : array_like of shape (V, 3)
+        Mesh normals (for Eq. 8's irradiance and ``Ft``).
+    wi, wo : array_like of shape (V, K, 3)
+        Light and view directions of each sample (NaN where missing).
+    fr : array_like of shape (V, K) or (V, K, C)
+        BRDF samples of Eq. 8; colour is averaged to grey.
+    cam_start : array_like of shape (C + 1,)
+        Slot offsets of each camera (:func:`camera_starts`).
+    trim_low, trim_high : float, default 0.1, 0.2
+        Fractions of darkest and brightest samples set aside per camera.
+    n_iter : int, default 3
+        IRLS re-weightings after the first least-squares solve.
+    min_samples : int, default 6
+        Fewer usable samples leave the camera's normal NaN.
+    highlight_deg : float, default 30
+        Samples whose half-vector lies within this angle of the mesh normal
+        are in the specular lobe (for skin's ``m ~ 0.3`` the lobe of Eq. 12
+        has fallen below 1% at 30 degrees) and are set aside, if at least
+        ``2 min_samples`` others remain.  0 keeps them all.
+    max_angle_deg : float, default 80
+        Samples with ``theta_i`` or ``theta_o`` beyond this are not used
+        (as in Eq. 14: registration is unreliable at grazing angles).
+    n_outer : int, default 3
+        Fits in sequence, each taking ``Ft`` and the cones at the previous
+        estimate instead of the mesh normal.
+
+    Returns
+    -------
+    PhotometricNormals
+    """
+    fr = np.asarray(fr, dtype=np.float64)
+    grey = fr.mean(axis=-1) if fr.ndim == 3 else fr
+    n = np.ascontiguousarray(n, dtype=np.float64)
+    wi = np.ascontiguousarray(wi, dtype=np.float64)
+    wo = np.ascontiguousarray(wo, dtype=np.float64)
+    cam_start = np.ascontiguousarray(cam_start, dtype=np.int64)
+    V, C = len(n), len(cam_start) - 1
+    out = PhotometricNormals(np.full((V, C, 3), np.nan), np.full((V, C), np.nan),
+                             np.full((V, C, 3), np.nan), np.full((V, C), np.nan),
+                             np.zeros((V, C), np.int32))
+    _ps_kernel(n, wi, wo, np.ascontiguousarray(grey), cam_start, float(eta), float(trim_low),
+               float(trim_high), int(n_iter), int(min_samples),
+               float(np.cos(np.radians(highlight_deg))) if highlight_deg > 0 else 2.0,
+               float(np.cos(np.radians(max_angle_deg))), int(max(n_outer, 1)), out.normals, out.albedo, out.view,
+               out.rms, out.used)
+    return out

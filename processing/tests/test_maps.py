@@ -1,0 +1,75 @@
+"""Texture atlas, push-pull interpolation, baking and EXR map files."""
+
+import numpy as np
+import pytest
+
+from skin_model.errors import ProcessingError
+from skin_model.geometry.atlas import build_atlas
+from skin_model.geometry.mesh import Mesh
+from skin_model.geometry.subdivide import loop_step
+from skin_model.maps import bake_vertex_values, push_pull, rasterize_atlas, read_exr, write_exr
+from skin_model.maps.face_maps import write_face_maps
+
+
+def ico_sphere(levels=4, radius=80.0):
+    t = (1 + 5**0.5) / 2
+    v = np.array([(-1, t, 0), (1, t, 0), (-1, -t, 0), (1, -t, 0), (0, -1, t), (0, 1, t),
+                  (0, -1, -t), (0, 1, -t), (t, 0, -1), (t, 0, 1), (-t, 0, -1), (-t, 0, 1)], float)
+    f = [(0, 11, 5), (0, 5, 1), (0, 1, 7), (0, 7, 10), (0, 10, 11), (1, 5, 9), (5, 11, 4), (11, 10, 2),
+         (10, 7, 6), (7, 1, 8), (3, 9, 4), (3, 4, 2), (3, 2, 6), (3, 6, 8), (3, 8, 9), (4, 9, 5),
+         (2, 4, 11), (6, 2, 10), (8, 6, 7), (9, 8, 1)]
+    m = Mesh(v, np.array(f, np.int64))
+    for _ in range(levels):
+        m = loop_step(m)
+    return Mesh(radius * m.vertices / np.linalg.norm(m.vertices, axis=1, keepdims=True), m.faces)
+
+
+def test_push_pull_keeps_known_and_fills_the_rest():
+    rng = np.random.default_rng(0)
+    v = rng.random((64, 48, 2))
+    w = (rng.random((64, 48)) > 0.7).astype(float)
+    out = push_pull(np.where(w[..., None] > 0, v, np.nan), w)
+    assert np.array_equal(out[w > 0], v[w > 0]) and np.all(np.isfinite(out))
+    const = push_pull(np.full((33, 17), 2.5), (rng.random((33, 17)) > 0.95).astype(float))
+    assert np.allclose(const, 2.5)                            # a constant field is reproduced exactly
+    assert np.all(np.isnan(push_pull(np.zeros((4, 4)), np.zeros((4, 4)))))
+
+
+def test_atlas_charts_do_not_overlap_and_bake_positions():
+    mesh = ico_sphere()
+    atlas = build_atlas(mesh, size=512)
+    assert atlas.uv.min() >= 0 and atlas.uv.max() <= 1 and 6 <= atlas.n_charts <= 12
+    e1, e2 = atlas.uv[:, 1] - atlas.uv[:, 0], atlas.uv[:, 2] - atlas.uv[:, 0]
+    area = 0.5 * np.abs(e1[:, 0] * e2[:, 1] - e1[:, 1] * e2[:, 0])
+    raster = rasterize_atlas(atlas)
+    # texels inside charts ~ the charts' total area: overlapping charts would cover less
+    assert raster.coverage == pytest.approx(area.sum(), rel=0.03)
+    pos = bake_vertex_values(mesh.faces, raster, mesh.vertices, fill=False)
+    inside = raster.face_id >= 0
+    r = np.linalg.norm(pos[inside], axis=1)
+    assert np.all(r <= 80.0 + 1e-3) and np.all(r > 79.0)      # texels lie on the chords of the sphere
+    filled = bake_vertex_values(mesh.faces, raster, mesh.vertices)
+    assert np.all(np.isfinite(filled)) and np.array_equal(filled[inside], pos[inside])
+
+
+def test_exr_round_trip_and_errors(tmp_path):
+    a = np.random.default_rng(1).random((8, 6)).astype(np.float32)
+    write_exr(tmp_path / "m.exr", {"albedo.R": a, "albedo.G": 2 * a}, {"facedome_quantity": "albedo"})
+    ch, header = read_exr(tmp_path / "m.exr")
+    assert set(ch) == {"albedo.R", "albedo.G"} and ch["albedo.R"].dtype == np.float32
+    assert np.array_equal(ch["albedo.G"], 2 * a) and header["facedome_quantity"] == "albedo"
+    with pytest.raises(ProcessingError, match="share one"):
+        write_exr(tmp_path / "x.exr", {"a": a, "b": a[:4]})
+    with pytest.raises(ProcessingError, match="cannot read EXR"):
+        read_exr(tmp_path / "missing.exr")
+
+
+def test_face_maps_are_2048_float32_with_named_channels(tmp_path):
+    mesh = ico_sphere(3)
+    vals = mesh.vertices[:, 2] / 80.0
+    vals[::7] = np.nan                                          # missing vertices are filled
+    info = write_face_maps(tmp_path, mesh, {"test": {"q.A": vals, "q.B": 1 - vals}}, size=2048)
+    ch, _ = read_exr(tmp_path / "test.exr")
+    assert ch["q.A"].shape == (2048, 2048) and ch["q.A"].dtype == np.float32
+    assert np.all(np.isfinite(ch["q.A"])) and np.abs(ch["q.A"]).max() <= 1.0 + 1e-6
+    assert info["files"] == ["test.exr"] and (tmp_path / "atlas.npz").exists()

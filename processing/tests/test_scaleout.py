@@ -1,0 +1,83 @@
+"""Chunked lumitexel store and Dask scale-out: a real scheduler and two workers on loopback
+give the same arrays as the in-process run."""
+
+import numpy as np
+import pytest
+
+from skin_model.brdf import fresnel_transmittance, torrance_sparrow
+from skin_model.errors import ProcessingError
+from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.scaleout import map_chunks
+
+
+def unit(x):
+    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+
+
+def synthetic_store(path, V=700, n_leds=20, chunk=128, seed=0):
+    """A sphere patch under a small dome: diffuse (albedo 0.5) + Torrance-Sparrow (0.5, 0.3)."""
+    rng = np.random.default_rng(seed)
+    n = unit(rng.normal(size=(V, 3)) * [1, 1, 0.3] + [0, 0, 1])
+    p = 80.0 * n
+    leds = unit(rng.normal(size=(n_leds, 3)) * [1, 1, 0.5] + [0, 0, 1]) * 1000
+    cams = np.array([[0, 0, 900.0], [450, 0, 780], [-400, 150, 800]])
+    wi = unit(leds[None] - p[:, None])                                         # (V, L, 3)
+    wo = unit(cams[None] - p[:, None])                                         # (V, C, 3)
+    wi_k, wo_k = wi[:, None], wo[:, :, None]
+    ci, co = np.sum(n[:, None, None] * wi_k, -1), np.sum(n[:, None, None] * wo_k, -1)
+    f = (0.5 / np.pi * fresnel_transmittance(np.clip(ci, 0, 1)) * fresnel_transmittance(np.clip(co, 0, 1))
+         + torrance_sparrow(n[:, None, None], wi_k, wo_k, 0.5, 0.3))
+    f = f * (1 + 0.01 * rng.normal(size=f.shape))
+    f = np.where((ci > 0.05) & (co > 0.1), f, np.nan)
+    store = LumitexelStore.create(path, p, n, ["camA", "camB", "camC"], list(range(n_leds)), chunk_vertices=chunk)
+    store.write_block(0, np.repeat(f[..., None], 3, -1), wi, wo)
+    return store, f
+
+
+def test_store_round_trip_layout(tmp_path):
+    store, f = synthetic_store(tmp_path / "lt.zarr")
+    assert store.n_vertices == 700 and len(store.ranges()) == 6
+    lt = store.read(128, 256)
+    assert lt.fr.shape == (128, 60, 3) and lt.slots[20] == ("camB", 0)
+    np.testing.assert_allclose(lt.fr[:, :, 0], f[128:256].reshape(128, 60).astype(np.float32))
+    assert np.array_equal(np.isnan(lt.wi[..., 0]), np.isnan(lt.fr[..., 0]))
+    assert np.array_equal(store.samples(), np.sum(np.isfinite(f), axis=(1, 2)))
+    with pytest.raises(ProcessingError, match="never overwritten"):
+        LumitexelStore.create(tmp_path / "lt.zarr", np.zeros((1, 3)), np.zeros((1, 3)), ["a"], [0])
+    with pytest.raises(ProcessingError, match="not a lumitexel store"):
+        LumitexelStore(tmp_path / "nothing.zarr")
+
+
+def test_chunk_stage_recovers_the_synthetic_truth(tmp_path):
+    store, _ = synthetic_store(tmp_path / "lt.zarr")
+    r = map_chunks(store, {"k_discard": 1})
+    ok = r["ts_status"] == 0
+    assert ok.sum() > 300
+    # 1 % multiplicative noise on ~40 samples: albedo's stable minimum is biased low by ~1-2 %
+    assert abs(np.nanmedian(r["albedo"]) / 0.5 - 1) < 0.04
+    assert abs(np.median(r["ts_rho_s"][ok]) / 0.5 - 1) < 0.05 and abs(np.median(r["ts_shape"][ok]) / 0.3 - 1) < 0.05
+    truth = unit(np.asarray(store.group["normals"][:]))
+    ang = np.degrees(np.arccos(np.clip(np.einsum("vcj,vj->vc", r["ps_normals"], truth), -1, 1)))
+    assert np.nanmedian(ang) < 1.5
+
+
+@pytest.mark.slow
+def test_distributed_cluster_gives_the_in_process_result(tmp_path):
+    from distributed import LocalCluster
+
+    store, _ = synthetic_store(tmp_path / "lt.zarr")
+    local = map_chunks(store, {"k_discard": 1})
+    with LocalCluster(n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        remote = map_chunks(store, {"k_discard": 1}, scheduler=cluster.scheduler_address)
+        workers = len(cluster.scheduler_info["workers"])
+    assert workers == 2 and remote["scheduler"].startswith("tcp://127.0.0.1")
+    for key, value in local.items():
+        if isinstance(value, np.ndarray):
+            np.testing.assert_array_equal(remote[key], value, err_msg=key)
+
+
+def test_unreachable_scheduler_says_what_to_do(tmp_path):
+    store, _ = synthetic_store(tmp_path / "lt.zarr", V=50)
+    with pytest.raises(ProcessingError, match="cannot reach the Dask scheduler"):
+        map_chunks(store, scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0)

@@ -1,0 +1,108 @@
+"""Per-stage errors of the pipeline against the simulator's ground truth.
+
+The demo's sphere (known radius, albedo, Torrance-Sparrow rho_s and m) is
+captured through the native firmware and the simulated dome, processed by
+``process_session``, and every stage is compared with what the simulator
+rendered: HDR radiance, photometric and corrected normals, micro-normals,
+albedo, rho_s, m.  The head-mesh subject of ``dome_sim.subjects.head`` (40k
+triangles, the paper's scanner size) is taken through the geometry stages
+to paper scale.
+"""
+
+import json
+
+import numpy as np
+import pytest
+
+from dome_sim.demo.day import DemoSettings, run_day
+from dome_sim.render.radiance import render_led
+from dome_sim.render.scenes import SphereSubject
+from dome_sim.rig import demo_rig
+from dome_sim.subjects.head import head_geometry
+from skin_model.geometry.atlas import build_atlas
+from skin_model.geometry.clean import clean_mesh
+from skin_model.geometry.mesh import Mesh
+from skin_model.geometry.subdivide import subdivide_to
+from skin_model.hdr import merge_hdr
+from skin_model.io.session import Session
+from skin_model.maps import bake_vertex_values, rasterize_atlas
+
+pytestmark = pytest.mark.slow
+
+
+def angle_deg(a, b):
+    return np.degrees(np.arccos(np.clip(np.sum(a * b, axis=-1), -1, 1)))
+
+
+def test_every_stage_against_the_simulator_truth(tmp_path):
+    settings = DemoSettings()
+    run_day(tmp_path, settings)
+    [session_path] = list((tmp_path / "store").glob("sub-S0001/ses-*"))
+    [out] = list((session_path / "derivatives").glob("skin_model-*"))
+    truth = json.loads((session_path / "truth" / "ground_truth.json").read_text())["subject"]
+    summary = json.loads((out / "summary.json").read_text())
+    params = np.load(out / "vertex_params.npz")
+
+    # HDR: merged counts/s against the noise-free render times the camera's true gain.  Shot
+    # noise at 4 e-/count and the two-exposure bracket leave ~1 % per pixel; 3 % is the bound.
+    rig = demo_rig(settings.n_leds, settings.n_cameras, settings.size_px, settings.seed)
+    session = Session.open(session_path)
+    cam = rig.cameras[0]
+    errs = []
+    for led in rig.leds[:6]:
+        frames, t_s = session.exposure_stack(cam.name, led.channel)
+        hdr = merge_hdr(frames, t_s, cam.black_level, cam.saturation)
+        true = render_led(SphereSubject(), cam, led) * cam.gain
+        ok = np.isfinite(hdr) & (true > 50.0)
+        errs.append(np.abs(hdr[ok] / true[ok] - 1))
+    assert np.median(np.concatenate(errs)) < 0.03
+
+    # normals: the sphere's true normal is the radial direction of each vertex
+    radial = params["vertices"] / np.linalg.norm(params["vertices"], axis=1, keepdims=True)
+    seen = np.isfinite(params["photometric_normals"][:, 0])
+    assert seen.sum() > 3000
+    # each camera has ~24 LEDs; after the highlight cone and trimming ~10 samples remain
+    cam_err = angle_deg(params["camera_normals"], radial[:, None])
+    assert np.nanmedian(cam_err) < 3.0
+    assert np.median(angle_deg(params["photometric_normals"][seen], radial[seen])) < 2.0
+    assert np.median(angle_deg(params["diffuse_normals"][seen], radial[seen])) < 1.0
+    hit = params["micro_from_highlight"]
+    micro = params["micro_normals"][hit]
+    # on a smooth sphere the micro-normal is the half-vector of the brightest of only 24 LEDs,
+    # ~30 degrees apart on the demo dome (sqrt(2 pi / 24) rad), and lights near the mirror
+    # direction are often below the horizon: the half-vector is off by up to ~35 degrees (the
+    # acceptance cone), median 15.5 measured.  The paper's 150 LEDs are ~12 degrees apart.
+    assert np.median(angle_deg(micro, np.broadcast_to(radial[:, None], hit.shape + (3,))[hit])) < 20.0
+
+    # reflectance, against the truth (tolerances as the thin path: 5 % albedo and rho_s, 10 % m)
+    for c in range(3):
+        assert abs(summary["albedo_median"][c] / truth["albedo"][c] - 1) < 0.05
+    uni = summary["uniform_torrance_sparrow"]
+    assert abs(uni["rho_s"] / truth["rho_s"] - 1) < 0.05 and abs(uni["m"] / truth["m"] - 1) < 0.10
+    pv = summary["per_vertex_median"]
+    assert abs(pv["rho_s"] / truth["rho_s"] - 1) < 0.10 and abs(pv["m"] / truth["m"] - 1) < 0.10
+    # the sphere is uniform: BIC must not buy thousands of per-vertex parameters
+    assert summary["model_selection"]["face"]["chosen"] == "uniform_torrance_sparrow"
+
+    # the truth-free report is there, and agrees with what the truth says
+    rep = summary["stage_report"]
+    assert rep["normals"]["corrected_vs_mesh_deg_median"] < 1.0
+    assert 0.9 < rep["normals"]["photometric_over_eq9_albedo_median"] < 1.1
+    assert rep["positions"]["converged"] and rep["positions"]["displacement_rms_mm"] < 0.5
+    assert set(rep["maps"]["files"]) == {"albedo.exr", "specular.exr", "normals.exr", "micro_normals.exr"}
+
+
+def test_head_subject_geometry_to_paper_scale():
+    g = head_geometry()
+    mesh, report = clean_mesh(Mesh(g.vertices_mm, g.faces))
+    assert report.faces_in == 40_000 and report.faces_out == 40_000 and report.boundary_loops == 1
+    fine = subdivide_to(mesh, 800_000)
+    assert 790_000 <= len(fine.vertices) <= 810_000
+    atlas = build_atlas(fine, size=2048)
+    raster = rasterize_atlas(atlas)
+    depth = bake_vertex_values(fine.faces, raster, fine.vertices[:, 2])
+    assert depth.shape == (2048, 2048) and np.all(np.isfinite(depth))
+    # subdivision moves the surface by less than the scanner's 1 mm feature size
+    idx = np.linspace(0, len(mesh.vertices) - 1, 2000).astype(int)
+    d = np.min(np.linalg.norm(fine.vertices[None, ::50] - mesh.vertices[idx, None], axis=2), axis=1)
+    assert np.median(d) < 1.0
