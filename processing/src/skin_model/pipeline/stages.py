@@ -28,6 +28,7 @@ import time
 import numpy as np
 
 from skin_model.albedo import diffuse_albedo
+from skin_model.albedo_refine import refine_albedo
 from skin_model.brdf.fresnel import ETA_SKIN, fresnel_transmittance
 from skin_model.fit import fit_brdf
 from skin_model.normals.micro import micro_normals
@@ -41,6 +42,7 @@ DEFAULTS = {
     "k_discard": None,            # set by the driver from the face's median sample count
     "uniform_stride": 1,          # every stride-th vertex enters the uniform fits' sample pool
     "micro_max_deg": 35.0,
+    "albedo_refine_iterations": 1,  # 0: Eq. 9 exactly; 1: subtract the fitted lobe once (albedo_refine)
 }
 
 
@@ -124,12 +126,19 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
                                         eta=cfg["eta"], k_discard=int(k_discard))   # Weyrich 2006, Eq. 9
     t_albedo = time.perf_counter() - t
     t = time.perf_counter()
-    fs = specular_grey(lt.normals, lt.wi, lt.wo, lt.fr, np.where(usable[:, None], albedo, 0.0), cfg["eta"])
+    for _ in range(1 + int(cfg["albedo_refine_iterations"])):
+        fs = specular_grey(lt.normals, lt.wi, lt.wo, lt.fr, np.where(usable[:, None], albedo, 0.0), cfg["eta"])
+        ts = fit_brdf(lt.normals[usable], lt.wi[usable], lt.wo[usable], fs[usable],
+                      model="torrance_sparrow", eta=cfg["eta"])                 # Weyrich 2006, Eq. 14
+        if _ == int(cfg["albedo_refine_iterations"]):
+            break
+        albedo[usable] = refine_albedo(lt.normals[usable], lt.wi[usable], lt.wo[usable], lt.fr[usable],
+                                       albedo[usable], ts.rho_s, ts.shape_param, ts.status == 0, cfg["eta"])
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
-    for prefix, model in (("ts", "torrance_sparrow"), ("bp", "blinn_phong")):
-        fit = fit_brdf(lt.normals[usable], lt.wi[usable], lt.wo[usable], fs[usable], model=model,
-                       eta=cfg["eta"])                                          # Weyrich 2006, Eq. 14
-        out.update(_fit_fields(prefix, fit, usable, V))
+    out.update(_fit_fields("ts", ts, usable, V))
+    bp = fit_brdf(lt.normals[usable], lt.wi[usable], lt.wo[usable], fs[usable], model="blinn_phong",
+                  eta=cfg["eta"])                                               # Weyrich 2006, Eq. 14
+    out.update(_fit_fields("bp", bp, usable, V))
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()
     ps = photometric_normals(lt.normals, lt.wi, lt.wo, lt.fr, store.cam_start, eta=cfg["eta"])
