@@ -8,6 +8,7 @@ import json
 import os
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from dome_host.errors import CameraError, HardwareError
@@ -28,6 +29,16 @@ def test_demo_recovers_albedo_rho_s_and_m(tmp_path):
         assert abs(rows[name]["rel_error"]) <= 0.05, rows[name]
     assert abs(rows["m (uniform fit)"]["rel_error"]) <= 0.10, rows["m (uniform fit)"]
     assert "all recovered parameters within tolerance" in report.read_text()
+    # the complete face model: maps, subsurface parameters from Eq. 16 at sigma_tr_avg, provenance
+    from skin_model.model import read_face_model
+    [package] = list((tmp_path / "store").glob("sub-S0001/ses-*/derivatives/*/face_model"))
+    model = read_face_model(package)
+    assert model.albedo.shape[-1] == 3 and {"rho_s", "m"} <= set(model.brdf)
+    assert np.all(model.subsurface.sigma_a > 0) and np.all(model.subsurface.sigma_s_prime > 0)
+    # three fiber sites measured through the firmware's pump loop, each with both profile models
+    sub = json.loads((package.parent / "subsurface.json").read_text())
+    assert set(sub["sites"]) == {"forehead", "cheek", "chin"}
+    assert "Subsurface" in report.read_text()
 
 
 def test_missing_firmware_stops_with_what_to_do(tmp_path, monkeypatch):

@@ -23,8 +23,13 @@ from dome_sim.trace import Exposure
 
 class SimCamera:
     def __init__(self, spec: CameraSpec, radiance: RadianceCache, rng: np.random.Generator,
-                 noise: bool = True, drop_fraction: float = 0.0, corrupt_fraction: float = 0.0):
+                 noise: bool = True, drop_fraction: float = 0.0, corrupt_fraction: float = 0.0,
+                 sensor=None):
+        """``sensor``: a :class:`dome_sim.sensor.SensorModel` for the richer sensor (response
+        curve, Bayer mosaic, vignetting, crosstalk, dark current); None keeps the linear one."""
         self.spec, self.radiance, self.rng, self.noise = spec, radiance, rng, noise
+        self.sensor = sensor
+        self._vignette = sensor.vignetting_map() if sensor is not None and sensor.vignetting else None
         self.drop_fraction, self.corrupt_fraction = drop_fraction, corrupt_fraction
         self._frames: queue.Queue = queue.Queue()
         self._armed = False
@@ -35,7 +40,8 @@ class SimCamera:
     @property
     def info(self) -> CameraInfo:
         s = self.spec
-        return CameraInfo(serial=s.name, width=s.width, height=s.height, channels=3,
+        mosaic = self.sensor is not None and self.sensor.bayer and not self.sensor.demosaic
+        return CameraInfo(serial=s.name, width=s.width, height=s.height, channels=1 if mosaic else 3,
                           bit_depth=s.bit_depth, black_level=s.black_level, saturation=s.saturation)
 
     def arm(self, trigger: TriggerInfo) -> None:
@@ -67,7 +73,7 @@ class SimCamera:
         self.exposures_seen += 1
         if self.drop_fraction and self.rng.random() < self.drop_fraction:
             return                                  # the frame is lost on the wire
-        data = self.expose(exp.doses)
+        data = self.expose(exp.doses, (exp.end_tick - exp.start_tick) * 1e-6)
         status = FrameStatus.OK
         if self.corrupt_fraction and self.rng.random() < self.corrupt_fraction:
             data = data[: data.shape[0] // 2]       # a truncated transfer
@@ -76,9 +82,19 @@ class SimCamera:
                                device_tick=exp.start_tick + self.spec.device_tick_offset,
                                exposure_us=exp.end_tick - exp.start_tick, data=data, status=status))
 
-    def expose(self, doses) -> np.ndarray:
-        """Raw counts (H, W, 3) uint16 for the given LED doses (channel, seconds at full level)."""
+    def expose(self, doses, exposure_s: float | None = None) -> np.ndarray:
+        """Raw counts uint16 for the given LED doses (channel, seconds at full level).
+
+        (H, W, 3) with the linear sensor or a demosaicing one, (H, W) for a raw Bayer mosaic.
+        """
         s = self.spec
+        if self.sensor is not None:
+            width_s = exposure_s if exposure_s and exposure_s > 0 else max(sum(d for _, d in doses), 1e-6)
+            radiance = np.zeros((s.height, s.width, 3))
+            for channel, dose_s in doses:
+                radiance += self.radiance.image(s, channel) * (dose_s / width_s)
+            return self.sensor.expose(radiance, width_s, self.rng if self.sensor.noise else None,
+                                      vignette=self._vignette)
         signal = np.zeros((s.height, s.width, 3))
         for channel, dose_s in doses:
             signal += self.radiance.image(s, channel) * (s.gain * dose_s)

@@ -15,6 +15,7 @@ from dome_host.mcu.link import McuLink
 from dome_sim.camera import SimCamera
 from dome_sim.controller import ControllerProcess, start_controller
 from dome_sim.render.radiance import RadianceCache
+from dome_sim.sensor import SensorModel
 from dome_sim.rig import Rig
 from dome_sim.trace import TraceFollower
 
@@ -24,12 +25,15 @@ class SimulatedDome:
 
     def __init__(self, rig: Rig, scene, workdir: Path, noise: bool = True,
                  camera_faults: dict[str, dict] | None = None,
-                 controller_args: tuple[str, ...] = ()):
+                 controller_args: tuple[str, ...] = (), sensor_effects: dict | None = None):
         """``camera_faults`` maps a camera name, or ``"*"`` for all, to SimCamera fault
         settings (``drop_fraction``, ``corrupt_fraction``)."""
         self.rig, self.workdir = rig, Path(workdir)
         self.noise = noise
         self.camera_faults = camera_faults or {}
+        # None: the linear sensor; a dict of SensorModel effects (bayer, demosaic, noise,
+        # vignetting, nonlinear) gives every camera the richer sensor of dome_sim.sensor
+        self.sensor_effects = sensor_effects
         self.controller_args = controller_args
         self._scene = scene
         self.controller: ControllerProcess | None = None
@@ -47,8 +51,11 @@ class SimulatedDome:
             rng = np.random.default_rng(self.rig.seed)
             for spec in self.rig.cameras:
                 faults = {**self.camera_faults.get("*", {}), **self.camera_faults.get(spec.name, {})}
+                sensor = None
+                if self.sensor_effects is not None:
+                    sensor = SensorModel.from_camera(spec, seed=self.rig.seed, **self.sensor_effects)
                 cam = SimCamera(spec, cache, np.random.default_rng(rng.integers(1 << 63)),
-                                noise=self.noise, **faults)
+                                noise=self.noise, sensor=sensor, **faults)
                 self.follower.listen(spec.trigger_line, cam.on_exposure)
                 self.cameras[spec.name] = cam
             self.link = McuLink.open_serial(str(self.controller.link_path))

@@ -30,6 +30,7 @@ from skin_model.geometry.camera import PinholeCamera
 from skin_model.geometry.mesh import Mesh, write_obj
 from skin_model.hdr import merge_hdr
 from skin_model.io.session import Session
+from skin_model.model.assemble import write_face_model_package
 from skin_model.pipeline.process import process_session
 from skin_model.pipeline.subsurface import subsurface_stage
 from dome_sim.demo.report import write_report
@@ -179,6 +180,8 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
     prog.stage("subsurface: sigma_tr per site, Eq. 16 inverted at sigma_tr_avg, face model package")
     subsurface = subsurface_stage(session_path, np.asarray(summary["albedo_median"]))
     (derivatives / "subsurface.json").write_text(json.dumps(subsurface, indent=2))
+    package = write_face_model_package(derivatives, subsurface)
+    print(f"      face model package: {package}", flush=True)
     print(f"      sigma_a {np.round(subsurface['sigma_a'], 4).tolist()} mm^-1, sigma_s' "
           f"{np.round(subsurface['sigma_s_prime'], 3).tolist()} mm^-1 (alpha_avg "
           f"{np.round(subsurface['alpha_avg'], 3).tolist()})", flush=True)

@@ -99,7 +99,10 @@ low bias is the known limitation of the diffusion dipole (docs/subsurface.md).</
 <p>The face model's spatially uniform scattering parameters come from the average albedo by inverting Eq. 16
 at sigma_tr = {sub['sigma_tr_source']} average (Sec. 5.4); this subject's own forehead/cheek mean was
 {', '.join(f'{v:.4f}' for v in sub['sigma_tr_subject_forehead_cheek'])} mm^-1 ({sub['model']}).</p>
-<table><tr><th></th><th>r</th><th>g</th><th>b</th></tr>{derived}</table>"""
+<table><tr><th></th><th>r</th><th>g</th><th>b</th></tr>{derived}</table>
+<p>The complete face model (albedo, normal, micro-normal and BRDF maps as EXR, the modulation texture M of
+Eq. 7, subsurface parameters and provenance as JSON) is in <code>{html.escape(str(derivatives / "face_model"))}</code>;
+<code>skin_model.model.read_face_model</code> reads it.</p>"""
 
 
 def write_report(path: Path, session_path: Path, derivatives: Path, subject, rig) -> Path:
