@@ -4,7 +4,8 @@ Registered in the ``dome.rigs`` entry-point group as ``sim``, so the host
 finds it without importing the simulators.  ``provide(options)`` returns a
 context manager giving a handle with the attributes the host's rig
 interface names (``dome_host.daemon.rig``): ``link``, ``identity``,
-``cameras``, ``trigger_lines``, ``led_channels``, ``vacuum_kpa``, and for the
+``cameras``, ``trigger_lines``, ``led_channels``, ``vacuum_kpa``, ``interlocks``
+(the door and e-stop chain), and for the
 fiber measurement ``sensor_head`` (the firmware's pump and source LED behind
 the controller link), ``fiber_camera`` and ``fiber_truth``.
 
@@ -25,6 +26,7 @@ import numpy as np
 
 from dome_host.mcu.sensor_head import McuSensorHead
 from dome_sim.dome import SimulatedDome
+from dome_sim.interlocks import SimInterlocks
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject
 from dome_sim.rig import demo_rig
 from dome_sim.sensor_head.coupled import FirmwareCoupledFiberCamera
@@ -40,6 +42,7 @@ class SimRigHandle:
         self.link, self.identity, self.cameras = dome.link, dome.identity, dome.cameras
         self.trigger_lines = dome.trigger_lines
         self.led_channels = tuple(led.channel for led in rig.leds)
+        self.interlocks = SimInterlocks()
         self.sensor_head = McuSensorHead(dome.link)
         self._fiber_seed = int(options.get("fiber_seed", 0))
         self._fiber_photons = int(options.get("fiber_photons", 200_000))

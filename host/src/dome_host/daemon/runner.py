@@ -21,10 +21,11 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dome_host.catalog import Catalog, check_pseudonym
+from dome_host.daemon.interlock_guard import InterlockGuard, require_safe
 from dome_host.daemon.lock import CaptureLock
 from dome_host.daemon.rig import led_channels
 from dome_host.daemon.thumbnails import thumbnail
-from dome_host.errors import DomeError
+from dome_host.errors import DomeError, SafetyShutdown
 from dome_host.protocol.dictionary import COMMANDS
 from dome_host.session.capture import CaptureAborted, run_capture
 from dome_host.session.manifest import session_manifest
@@ -150,6 +151,7 @@ class CaptureJob:
         """Run the capture on ``handle`` (see :mod:`dome_host.daemon.rig`); returns a summary."""
         self._pressure = vacuum_source(handle)
         self._update(phase="preparing", vacuum_available=self._pressure is not None)
+        require_safe(handle)
         with CaptureLock(self.store, os.getpid(), self.lock_url):
             writer, plan, only, manifest = self._open_session(handle)
             self._levels = {n: (c.info.black_level, c.info.saturation) for n, c in handle.cameras.items()}
@@ -208,11 +210,16 @@ class CaptureJob:
         req = self.request
         uid = manifest["uid"]
         result = None
+        guard = InterlockGuard(handle, self.abort_event, self.add_fault)
         try:
-            result = run_capture(handle.link, handle.cameras, plan, writer, progress=self._progress,
-                                 max_repair_passes=req.max_repair_passes, only=only,
-                                 abort=self.abort_event, on_frame=self._on_frame, on_pass=self._on_pass)
+            with guard:
+                result = run_capture(handle.link, handle.cameras, plan, writer, progress=self._progress,
+                                     max_repair_passes=req.max_repair_passes, only=only,
+                                     abort=self.abort_event, on_frame=self._on_frame, on_pass=self._on_pass)
         except DomeError as err:
+            if guard.tripped:
+                err = SafetyShutdown(f"the capture was stopped: {guard.tripped}",
+                                     hint="every LED went off at once; make the dome safe")
             phase = "aborted" if isinstance(err, CaptureAborted) else "incomplete"
             self._close(writer, uid, "incomplete", None, fault=err)
             self.add_fault(err.message, err.hint)
