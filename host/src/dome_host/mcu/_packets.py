@@ -10,6 +10,8 @@ is left to the decoders at either end.
 
 from __future__ import annotations
 
+import threading
+
 from dome_host.protocol.codec import MAX_FRAME, MIN_FRAME, SYNC
 
 
@@ -42,3 +44,34 @@ def frame_length(packet: bytes) -> int:
     if packet and MIN_FRAME <= packet[0] <= min(MAX_FRAME, len(packet)):
         return packet[0]
     return 0
+
+
+class PacketPort:
+    """The byte-stream side shared by the packet transports (what McuLink reads and writes).
+
+    A subclass sends whole frames in :meth:`write` (cut by ``self._cutter``) and
+    implements :meth:`_pull`: wait up to its timeout for one packet and append
+    the frame it carries to ``self._rx``.
+    """
+
+    def __init__(self, name: str) -> None:
+        self.name = name
+        self._cutter = FrameCutter()
+        self._rx = bytearray()
+        self._lock = threading.Lock()
+
+    def _pull(self) -> None:
+        raise NotImplementedError
+
+    def read(self, n: int) -> bytes:
+        with self._lock:
+            if not self._rx:
+                self._pull()
+            out = bytes(self._rx[:n])
+            del self._rx[:n]
+            return out
+
+    @property
+    def in_waiting(self) -> int:
+        with self._lock:
+            return len(self._rx)

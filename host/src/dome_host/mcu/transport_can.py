@@ -15,11 +15,9 @@ the schema).  :class:`CanPort` is the byte-stream port McuLink takes.
 
 from __future__ import annotations
 
-import threading
-
 import can
 
-from dome_host.mcu._packets import FrameCutter
+from dome_host.mcu._packets import PacketPort
 from dome_host.protocol.codec import MAX_FRAME, MIN_FRAME
 from dome_host.protocol.dictionary import CONSTANTS
 
@@ -71,18 +69,15 @@ class Reassembler:
         return bytes(self._buf[:self._buf[0]])
 
 
-class CanPort:
+class CanPort(PacketPort):
     """A byte stream over a python-can bus (``can.BusABC``)."""
 
     def __init__(self, bus: can.BusABC, tx_id: int = CAN_ID_HOST, rx_id: int = CAN_ID_MCU,
                  timeout_s: float = 0.05, name: str = "can"):
         self.bus, self.tx_id, self.rx_id = bus, tx_id, rx_id
         self.timeout_s = timeout_s
-        self.name = name
-        self._cutter = FrameCutter()
+        super().__init__(name)
         self._reasm = Reassembler()
-        self._rx = bytearray()
-        self._lock = threading.Lock()
         self._tid = 0
 
     @classmethod
@@ -97,24 +92,11 @@ class CanPort:
             self._tid = (self._tid + 1) & 7
         return len(data)
 
-    def read(self, n: int) -> bytes:
-        with self._lock:
-            if not self._rx:
-                self._pull(self.timeout_s)
-            out = bytes(self._rx[:n])
-            del self._rx[:n]
-            return out
-
-    @property
-    def in_waiting(self) -> int:
-        with self._lock:
-            return len(self._rx)
-
     def close(self) -> None:
         self.bus.shutdown()
 
-    def _pull(self, timeout_s: float) -> None:
-        msg = self.bus.recv(timeout_s)
+    def _pull(self) -> None:
+        msg = self.bus.recv(self.timeout_s)
         while msg is not None:
             if msg.arbitration_id == self.rx_id and not msg.is_extended_id and not msg.is_remote_frame:
                 frame = self._reasm.feed(bytes(msg.data))

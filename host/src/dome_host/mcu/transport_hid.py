@@ -14,10 +14,8 @@ stack yet (docs/firmware.md, "Verified only on hardware").
 
 from __future__ import annotations
 
-import threading
-
 from dome_host.errors import HardwareError
-from dome_host.mcu._packets import FrameCutter, frame_length
+from dome_host.mcu._packets import PacketPort, frame_length
 from dome_host.protocol.dictionary import CONSTANTS
 
 REPORT_BYTES = CONSTANTS["max_frame_bytes"]
@@ -26,16 +24,13 @@ USB_VID = CONSTANTS["usb_vid"]
 USB_PID = CONSTANTS["usb_pid"]
 
 
-class HidPort:
+class HidPort(PacketPort):
     """A byte stream over HID reports.  ``device`` is an open ``hid.device``."""
 
     def __init__(self, device, timeout_s: float = 0.05, name: str = "hid"):
         self.device = device
         self.timeout_ms = max(1, int(timeout_s * 1000))
-        self.name = name
-        self._cutter = FrameCutter()
-        self._rx = bytearray()
-        self._lock = threading.Lock()
+        super().__init__(name)
         self.reports_in = self.reports_out = 0
 
     @classmethod
@@ -68,27 +63,14 @@ class HidPort:
             self.reports_out += 1
         return len(data)
 
-    def read(self, n: int) -> bytes:
-        with self._lock:
-            if not self._rx:
-                self._pull(self.timeout_ms)
-            out = bytes(self._rx[:n])
-            del self._rx[:n]
-            return out
-
-    @property
-    def in_waiting(self) -> int:
-        with self._lock:
-            return len(self._rx)
-
     def close(self) -> None:
         self.device.close()
 
     # ----
 
-    def _pull(self, timeout_ms: int) -> None:
+    def _pull(self) -> None:
         # hidapi's read() without a timeout blocks: always give one.
-        report = self.device.read(REPORT_BYTES, max(1, timeout_ms))
+        report = self.device.read(REPORT_BYTES, max(1, self.timeout_ms))
         if not report:
             return
         report = bytes(report)
