@@ -19,6 +19,7 @@ Options: ``n_leds``, ``n_cameras``, ``size_px``, ``seed``, ``scene``
 from __future__ import annotations
 
 import contextlib
+import json
 import tempfile
 from pathlib import Path
 
@@ -37,11 +38,12 @@ SCENES = {"sphere": SphereSubject, "fluorilon": FluorilonTarget}
 
 
 class SimRigHandle:
-    def __init__(self, dome: SimulatedDome, rig, options: dict):
+    def __init__(self, dome: SimulatedDome, rig, scene, options: dict):
         self.dome, self.rig = dome, rig
         self.link, self.identity, self.cameras = dome.link, dome.identity, dome.cameras
         self.trigger_lines = dome.trigger_lines
         self.led_channels = tuple(led.channel for led in rig.leds)
+        self.scene = scene
         self.interlocks = SimInterlocks()
         self.sensor_head = McuSensorHead(dome.link)
         self._fiber_seed = int(options.get("fiber_seed", 0))
@@ -72,7 +74,17 @@ class SimRigHandle:
         return self.sensor_head.status().vacuum_kpa
 
     def set_scene(self, scene_name: str) -> None:
-        self.dome.set_scene(SCENES[scene_name]())
+        self.scene = SCENES[scene_name]()
+        self.dome.set_scene(self.scene)
+
+    def write_truth(self, folder: Path) -> Path:
+        """``truth/ground_truth.json``: the scene and the rig as rendered (docs/data-formats.md)."""
+        folder = Path(folder)
+        folder.mkdir(parents=True, exist_ok=False)
+        path = folder / "ground_truth.json"
+        path.write_text(json.dumps({"subject": self.scene.truth(), "rig": self.rig.truth_json()},
+                                   indent=2, default=float))
+        return path
 
     def write_fiber_factory_calibration(self, path: Path) -> Path:
         """The sensor head's fiber layout and throughput as delivered with the head."""
@@ -97,4 +109,4 @@ def provide(options: dict):
         dome = stack.enter_context(SimulatedDome(rig, scene, Path(workdir),
                                                  noise=bool(options.get("noise", True)),
                                                  camera_faults=options.get("faults")))
-        yield SimRigHandle(dome, rig, options)
+        yield SimRigHandle(dome, rig, scene, options)

@@ -194,6 +194,10 @@ class CaptureJob:
         manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator)
         shapes = {n: (i.height, i.width, i.channels) for n, i in infos.items()}
         writer = new_session(self.store, req.subject, manifest, shapes, len(plan.meanings()))
+        # a simulated rig knows what it rendered: its ground truth goes beside the session
+        write_truth = getattr(handle, "write_truth", None)
+        if write_truth is not None:
+            write_truth(writer.path / "truth")
         manifest = json.loads((writer.path / "session.json").read_text())
         self.catalog.add_session(manifest, writer.path)
         return writer, plan, None, manifest
