@@ -48,7 +48,9 @@ def _collect(cameras: dict, n_events: int, timeout_s: float = 3.0) -> dict:
                                   "exposure_us": frame.exposure_us, "status": frame.status.value,
                                   "shape": list(frame.data.shape), "dtype": str(frame.data.dtype),
                                   "raw_id": frame.meta.get("raw_frame_id"),
-                                  "bayer": frame.meta.get("bayer_pattern", "")})
+                                  "bayer": frame.meta.get("bayer_pattern", ""),
+                                  "buffer_status": frame.meta.get("buffer_status"),
+                                  "reason": frame.meta.get("reason")})
     return got
 
 
@@ -164,7 +166,7 @@ def test_sixteen_cameras_opened_by_address_deliver_every_frame(report):
         assert [f["id"] for f in frames] == list(range(N_EVENTS)), name
         ticks = [f["tick"] for f in frames]
         assert all(b > a for a, b in zip(ticks, ticks[1:])), (name, ticks)
-        assert [f["status"] for f in frames] == ["ok"] * N_EVENTS
+        assert [f["status"] for f in frames] == ["ok"] * N_EVENTS, (name, frames)
         assert [f["exposure_us"] for f in frames] == report["planned_us"]   # read back after setting
         assert {tuple(f["shape"]) for f in frames} == {(48, 64)} and frames[0]["dtype"] == "uint16"
     info = report["infos"]["cam00"]
