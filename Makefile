@@ -11,11 +11,12 @@ STM32_BUILD := $(BUILD)/stm32
 DEMO_OUT ?= demo-output
 
 # Debian packages the project needs:
-#  firmware build and unit tests; the STM32F4 port and its qemu handshake; libFuzzer (clang);
+#  firmware build and unit tests; the STM32F4 port and its qemu handshake; libFuzzer (clang,
+#  whose sanitizer and fuzzer runtimes are in libclang-rt-14-dev, only a Recommends of clang);
 #  Aravis (GigE Vision) with the GObject introspection it is driven through, and the
 #  network-namespace tools its loopback camera tests use; Chromium for the dashboard test.
 DEB_PACKAGES := build-essential cmake ninja-build pkg-config libcmocka-dev \
-	gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm clang \
+	gcc-arm-none-eabi libnewlib-arm-none-eabi qemu-system-arm clang libclang-rt-14-dev \
 	aravis-tools gir1.2-aravis-0.8 libgirepository1.0-dev libcairo2-dev \
 	iproute2 util-linux chromium
 
