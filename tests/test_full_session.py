@@ -20,7 +20,7 @@ import pytest
 import zarr
 
 from dome_host.catalog import Catalog
-from dome_host.daemon.runner import CaptureJob, CaptureRequest
+from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.session.validate import validate_session
 from dome_host.store.session_store import read_ledger
 from dome_sim.dome import SimulatedDome

@@ -7,7 +7,7 @@ import time
 import pytest
 
 from dome_host.catalog import Catalog
-from dome_host.daemon.runner import CaptureJob, CaptureRequest
+from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.errors import SafetyShutdown
 from dome_sim.rigs import provide
 

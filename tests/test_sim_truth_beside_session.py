@@ -6,7 +6,7 @@ import json
 import pytest
 
 from dome_host.catalog import Catalog
-from dome_host.daemon.runner import CaptureJob, CaptureRequest
+from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_sim.rigs import provide
 
 pytestmark = pytest.mark.slow

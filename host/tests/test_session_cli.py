@@ -112,7 +112,7 @@ def test_the_daemon_refuses_to_serve_off_loopback_without_a_token(tmp_path, caps
 
 
 def test_a_rig_that_is_not_installed_is_named(tmp_path, capsys, monkeypatch):
-    import dome_host.daemon.rig as rig
+    import dome_host.rigs.providers as rig
     monkeypatch.setattr(rig, "entry_points", lambda group: [])
     code, doc = dome(capsys, "capture", "run", "--store", tmp_path, "--subject", "S1", "--sim",
                      "--allow-stale-calibration", "x")

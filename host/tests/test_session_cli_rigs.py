@@ -116,5 +116,5 @@ def test_the_sim_rig_provides_what_a_capture_needs(tmp_path):
 
 @pytest.mark.parametrize("spec", ["test_session_cli_rigs:sim_rig"])
 def test_a_dotted_path_names_a_provider(spec):
-    from dome_host.daemon.rig import load_provider
+    from dome_host.rigs.providers import load_provider
     assert load_provider(spec).__name__ == "sim_rig"

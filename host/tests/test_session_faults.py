@@ -24,7 +24,7 @@ import httpx
 import pytest
 
 from dome_host.catalog import Catalog
-from dome_host.daemon.runner import CaptureJob, CaptureRequest
+from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.daemon.server import free_port
 from dome_host.errors import EXIT_STORE, HardwareError, StoreError
 from dome_host.mcu.link import McuLink

@@ -3,7 +3,7 @@
 Registered in the ``dome.rigs`` entry-point group as ``sim``, so the host
 finds it without importing the simulators.  ``provide(options)`` returns a
 context manager giving a handle with the attributes the host's rig
-interface names (``dome_host.daemon.rig``): ``link``, ``identity``,
+interface names (``dome_host.rigs.providers``): ``link``, ``identity``,
 ``cameras``, ``trigger_lines``, ``led_channels``, ``vacuum_kpa``, ``interlocks``
 (the door and e-stop chain), and for the
 fiber measurement ``sensor_head`` (the firmware's pump and source LED behind

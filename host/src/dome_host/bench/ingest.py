@@ -27,7 +27,7 @@ from pathlib import Path
 
 import numpy as np
 
-from dome_host.daemon.rig import open_rig, parse_options, rig_spec
+from dome_host.rigs.providers import open_rig, parse_options, rig_spec
 from dome_host.errors import DomeError
 from dome_host.store.session_store import new_session
 
@@ -107,7 +107,7 @@ def raw_sequential_write(folder: Path, nbytes: int) -> dict:
 def session_timing(args) -> dict:
     """A real 2 x 150 x 16 session on the rig's firmware timing; wall time against the slot bound."""
     from dome_host.catalog import Catalog
-    from dome_host.daemon.runner import CaptureJob, CaptureRequest
+    from dome_host.session.job import CaptureJob, CaptureRequest
     options = {"n_leds": 150, "n_cameras": 16, "size_px": args.session_size_px, "noise": False,
                **parse_options(args.rig_opt)}
     with tempfile.TemporaryDirectory(dir=args.shm) as tmp:

@@ -14,9 +14,9 @@ import signal
 import sys
 from pathlib import Path
 
-from dome_host.daemon.lock import read_lock
-from dome_host.daemon.rig import add_rig_arguments, open_rig, parse_options, rig_spec
-from dome_host.daemon.runner import CaptureJob, CaptureRequest
+from dome_host.store.capture_lock import read_lock
+from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
+from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.errors import HardwareError
 
 DEFAULT_STORE = os.environ.get("DOME_STORE", "store")

@@ -15,7 +15,7 @@ from pathlib import Path
 
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import add_store_argument
-from dome_host.daemon.rig import add_rig_arguments, open_rig, parse_options, rig_spec
+from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
 from dome_host.errors import DomeError, HardwareError
 from dome_host.mcu.link import McuLink, shutdown_text
 from dome_host.protocol.dictionary import SCHEMA_HASH

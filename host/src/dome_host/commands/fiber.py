@@ -17,7 +17,7 @@ import threading
 import time
 from pathlib import Path
 
-from dome_host.daemon.rig import add_rig_arguments, open_rig, parse_options, rig_spec
+from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
 from dome_host.errors import DomeError, SafetyShutdown, UsageError
 from dome_host.mcu.sensor_head import McuSensorHead
 

@@ -13,8 +13,8 @@ from pathlib import Path
 
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import add_store_argument, run_job
-from dome_host.daemon.rig import add_rig_arguments
-from dome_host.daemon.runner import CaptureRequest
+from dome_host.rigs.providers import add_rig_arguments
+from dome_host.session.job import CaptureRequest
 from dome_host.session.resume import missing_frames
 from dome_host.session.validate import SessionInvalid, validate_session
 

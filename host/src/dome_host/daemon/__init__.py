@@ -1,1 +1,1 @@
-"""The acquisition daemon: capture jobs, rig providers, the HTTP/WebSocket API and its server."""
+"""The acquisition daemon: the HTTP/WebSocket API over one rig and store, and its server."""

@@ -15,8 +15,8 @@ from dataclasses import fields
 from pathlib import Path
 
 from dome_host.catalog import Catalog, check_pseudonym
-from dome_host.daemon.rig import open_rig
-from dome_host.daemon.runner import CaptureJob, CaptureRequest, initial_state
+from dome_host.rigs.providers import open_rig
+from dome_host.session.job import CaptureJob, CaptureRequest, initial_state
 from dome_host.errors import DomeError, UsageError
 from dome_host.session.validate import validate_session
 

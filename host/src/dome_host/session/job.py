@@ -21,9 +21,9 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from dome_host.catalog import Catalog, check_pseudonym
-from dome_host.daemon.interlock_guard import InterlockGuard, require_safe
-from dome_host.daemon.lock import CaptureLock
-from dome_host.daemon.rig import led_channels
+from dome_host.session.interlock_guard import InterlockGuard, require_safe
+from dome_host.store.capture_lock import CaptureLock
+from dome_host.rigs.providers import led_channels
 from dome_host.daemon.thumbnails import thumbnail
 from dome_host.errors import DomeError, SafetyShutdown
 from dome_host.protocol.dictionary import COMMANDS
@@ -148,7 +148,7 @@ class CaptureJob:
     # ---- the session
 
     def run(self, handle) -> dict:
-        """Run the capture on ``handle`` (see :mod:`dome_host.daemon.rig`); returns a summary."""
+        """Run the capture on ``handle`` (see :mod:`dome_host.rigs.providers`); returns a summary."""
         self._pressure = vacuum_source(handle)
         self._update(phase="preparing", vacuum_available=self._pressure is not None)
         require_safe(handle)
