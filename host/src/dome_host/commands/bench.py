@@ -7,6 +7,7 @@ import importlib
 # verb -> (module, help); each module has ``add_arguments(parser)`` and ``run(args) -> dict``.
 BENCHES = {
     "brdf": ("skin_model.bench.brdf", "BRDF fit against per-lumitexel SciPy SLSQP"),
+    "edit": ("skin_model.bench.edit", "2048^2 texture transfer against a pyramid round trip"),
     "hdr": ("skin_model.bench.hdr", "HDR merge against OpenCV Debevec and Robertson"),
     "ingest": ("dome_host.bench.ingest", "store ingest against the paper load, the disk, and the frame-rate bound"),
 }

@@ -3,7 +3,9 @@
 A texture transfer at 2048 x 2048 visits about 30 million band values per
 channel and iteration, twice (to count them and to remap them); NumPy's
 temporaries made those passes the bulk of its time.  These kernels do each
-in one pass over the values, in parallel, touching only the masked ones.
+in one pass over the values, touching only the masked ones: in parallel for
+large arrays, serially for small ones (most bands of a pyramid are small, and a
+parallel region costs a thread hand-over that a loaded machine makes long).
 """
 
 from __future__ import annotations
@@ -13,9 +15,10 @@ import numpy as np
 
 __all__ = ["masked_range", "masked_counts", "masked_remap"]
 
+PARALLEL_FROM = 1 << 20      # values; below this a serial pass is faster
 
-@numba.njit(parallel=True, cache=True)
-def _range(values, mask, n_threads):
+
+def _range_py(values, mask, n_threads):
     lo = np.full(n_threads, np.inf)
     hi = np.full(n_threads, -np.inf)
     n = values.size
@@ -31,8 +34,7 @@ def _range(values, mask, n_threads):
     return lo.min(), hi.max()
 
 
-@numba.njit(parallel=True, cache=True)
-def _counts(values, mask, lo, scale, n_bins, n_threads):
+def _counts_py(values, mask, lo, scale, n_bins, n_threads):
     part = np.zeros((n_threads, n_bins), dtype=np.int64)
     n = values.size
     chunk = (n + n_threads - 1) // n_threads
@@ -46,8 +48,7 @@ def _counts(values, mask, lo, scale, n_bins, n_threads):
     return part.sum(axis=0)
 
 
-@numba.njit(parallel=True, cache=True)
-def _remap(values, mask, x0, inv_step, table, out):
+def _remap_py(values, mask, x0, inv_step, table, out):
     last = table.size - 1
     for i in numba.prange(values.size):
         v = values[i]
@@ -58,6 +59,17 @@ def _remap(values, mask, x0, inv_step, table, out):
             out[i] = table[k] * (1.0 - w) + table[k + 1] * w
         else:
             out[i] = v
+
+
+_range = (numba.njit(cache=True)(_range_py), numba.njit(parallel=True, cache=True)(_range_py))
+_counts = (numba.njit(cache=True)(_counts_py),
+           numba.njit(parallel=True, cache=True)(_counts_py))
+_remap = (numba.njit(cache=True)(_remap_py), numba.njit(parallel=True, cache=True)(_remap_py))
+
+
+def _threads(n: int) -> tuple[int, int]:
+    """(variant, thread count) for ``n`` values."""
+    return (1, numba.get_num_threads()) if n >= PARALLEL_FROM else (0, 1)
 
 
 def _flat(values, mask):
@@ -72,13 +84,15 @@ def _flat(values, mask):
 def masked_range(values, mask=None) -> tuple[float, float]:
     """(min, max) of the finite values where ``mask``; (inf, -inf) when there are none."""
     v, m = _flat(values, mask)
-    return _range(v, m, numba.get_num_threads())
+    variant, threads = _threads(v.size)
+    return _range[variant](v, m, threads)
 
 
 def masked_counts(values, mask, lo: float, hi: float, n_bins: int) -> np.ndarray:
     """Counts of the finite values where ``mask`` in ``n_bins`` equal bins over [lo, hi]."""
     v, m = _flat(values, mask)
-    return _counts(v, m, lo, n_bins / (hi - lo), n_bins, numba.get_num_threads())
+    variant, threads = _threads(v.size)
+    return _counts[variant](v, m, lo, n_bins / (hi - lo), n_bins, threads)
 
 
 def masked_remap(values, mask, x0: float, step: float, table: np.ndarray) -> np.ndarray:
@@ -86,6 +100,6 @@ def masked_remap(values, mask, x0: float, step: float, table: np.ndarray) -> np.
     ``mask``; other values (and non-finite ones) are copied.  Float32 of ``values``' shape."""
     v, m = _flat(values, mask)
     out = np.empty_like(v)
-    _remap(v, m, np.float32(x0), np.float32(1.0 / step), np.ascontiguousarray(table, np.float32),
+    _remap[_threads(v.size)[0]](v, m, np.float32(x0), np.float32(1.0 / step), np.ascontiguousarray(table, np.float32),
            out)
     return out.reshape(np.shape(values))
