@@ -21,7 +21,7 @@ from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
 BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "edit", "fiber", "process",
-                 "session")
+                 "session", "stats")
 
 
 def build_parser() -> argparse.ArgumentParser:
