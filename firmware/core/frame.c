@@ -4,9 +4,10 @@
 
 #include "crc16.h"
 
-void frame_parser_init(struct frame_parser *p)
+void frame_parser_init(struct frame_parser *p, uint8_t max_len)
 {
     memset(p, 0, sizeof(*p));
+    p->max_len = max_len < FRAME_MIN ? FRAME_MIN : max_len > FRAME_MAX ? FRAME_MAX : max_len;
 }
 
 size_t frame_encode(uint8_t *out, uint8_t seq, const uint8_t *payload, size_t n)
@@ -67,7 +68,7 @@ static void feed_byte(struct frame_parser *p, uint8_t byte, frame_cb cb, void *c
             p->hunting = (c != FRAME_SYNC);
             continue;
         }
-        if (p->n == 0 && (c < FRAME_MIN || c > FRAME_MAX)) {
+        if (p->n == 0 && (c < FRAME_MIN || c > p->max_len)) {
             /* A lone sync between frames is harmless (the host sends one
              * to flush a half-received frame); anything else is noise. */
             if (c != FRAME_SYNC) {
@@ -91,9 +92,19 @@ static void feed_byte(struct frame_parser *p, uint8_t byte, frame_cb cb, void *c
     }
 }
 
-void frame_parser_feed(struct frame_parser *p, const uint8_t *data, size_t n,
+void frame_parser_feed(struct frame_parser *p, uint64_t now_us, const uint8_t *data, size_t n,
                        frame_cb cb, void *ctx)
 {
+    if (n == 0)
+        return;
+    /* A gap inside a frame (or while hunting): what came before was noise
+     * or a frame whose rest was lost; the new bytes start afresh. */
+    if ((p->n || p->hunting) && now_us - p->last_us > FRAME_IDLE_GAP_US) {
+        p->errors += p->n != 0;  /* a hunt was counted when it began */
+        p->n = 0;
+        p->hunting = 0;
+    }
+    p->last_us = now_us;
     for (size_t i = 0; i < n; i++)
         feed_byte(p, data[i], cb, ctx);
 }

@@ -9,8 +9,9 @@
 #define FW_NO_DEADLINE UINT64_MAX
 
 void fw_init(void);
-/* Bytes received from the host, in order; executes complete commands. */
-void fw_rx(const uint8_t *data, size_t n);
+/* Bytes received from the host, in order, at rx_us on a monotonic real-time
+ * microsecond clock (hal_ticks() on an MCU); executes complete commands. */
+void fw_rx(uint64_t rx_us, const uint8_t *data, size_t n);
 /* An exposure-active edge: `lines` changed to `high` at `tick` (from an
  * input-capture ISR, a FIFO, or the native port's trigger echo). */
 void fw_exposure_edge(uint64_t tick, uint16_t lines, int high);

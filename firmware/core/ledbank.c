@@ -1,5 +1,6 @@
 #include "ledbank.h"
 
+#include "fw.h"
 #include "hal.h"
 #include "proto_gen.h"
 #include "safety.h"
@@ -29,6 +30,21 @@ void ledbank_off(uint64_t now)
     hal_set_led(ch, 0);
     bank.active = -1;
     hal_trace_led(now, ch, 0);
+    /* Dark first, then the verdict: a pulse that reached the limit (a late
+     * main loop, a late trigger rise) is a fault whoever turned it off. */
+    if (now - bank.on_tick >= FW_MAX_LED_ON_US)
+        safety_shutdown(now, REASON_LED_ON_TIME);
+}
+
+uint64_t ledbank_deadline(void)
+{
+    return bank.active < 0 ? FW_NO_DEADLINE : bank.on_tick + FW_MAX_LED_ON_US;
+}
+
+void ledbank_poll(uint64_t now)
+{
+    if (bank.active >= 0 && now >= ledbank_deadline())
+        ledbank_off(now);
 }
 
 int ledbank_on(uint8_t channel, uint8_t level, uint64_t now)

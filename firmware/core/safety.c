@@ -10,7 +10,8 @@
 
 static struct {
     uint8_t reason;           /* REASON_NONE while not latched */
-    int hb_armed;
+    int hb_armed;             /* since the first heartbeat */
+    int hb_lapsed;            /* expired, and no heartbeat since */
     uint64_t hb_last;         /* tick of the last heartbeat */
     uint16_t hb_timeout_ms;
 } s;
@@ -19,6 +20,7 @@ void safety_init(void)
 {
     s.reason = REASON_NONE;
     s.hb_armed = 0;
+    s.hb_lapsed = 0;
     s.hb_last = 0;
     s.hb_timeout_ms = FW_HEARTBEAT_TIMEOUT_MS;
 }
@@ -67,24 +69,19 @@ void safety_poll(uint64_t now)
 {
     if (hal_estop_active())
         safety_shutdown(now, REASON_ESTOP);
-    if (s.hb_armed && now > heartbeat_expiry())
+    if (s.hb_armed && !s.hb_lapsed && now > heartbeat_expiry()) {
+        /* An expiry disarms the watchdog until the next heartbeat, which
+         * re-arms it and may choose its timeout afresh (handle_heartbeat). */
+        s.hb_lapsed = 1;
         safety_shutdown(now, REASON_HEARTBEAT_LOST);
-    /* The timer-side cut: plans cannot ask for a longer on-time, so this
-     * fires only if the sequencer missed its own LED-off. */
-    if (ledbank_active() >= 0 && now - ledbank_on_tick() > FW_MAX_LED_ON_US)
-        safety_shutdown(now, REASON_LED_ON_TIME);
+    }
 }
 
 uint64_t safety_deadline(void)
 {
-    uint64_t d = FW_NO_DEADLINE;
-    if (s.hb_armed && !safety_latched())
-        d = heartbeat_expiry() + 1;
-    if (ledbank_active() >= 0) {
-        uint64_t cut = ledbank_on_tick() + FW_MAX_LED_ON_US + 1;
-        d = cut < d ? cut : d;
-    }
-    return d;
+    if (s.hb_armed && !s.hb_lapsed && !safety_latched())
+        return heartbeat_expiry() + 1;
+    return FW_NO_DEADLINE;
 }
 
 /* ---- commands */
@@ -96,6 +93,10 @@ int handle_heartbeat(const struct cmd_heartbeat *a, struct fw_reply *r)
         if (a->timeout_ms < FW_MIN_HEARTBEAT_TIMEOUT_MS ||
             a->timeout_ms > FW_HEARTBEAT_TIMEOUT_MS)
             return ERR_BAD_ARGUMENT;
+        /* Armed, the timeout only shortens: a host (or a stray command)
+         * cannot stretch the watchdog it is being watched by. */
+        if (s.hb_armed && !s.hb_lapsed && a->timeout_ms > s.hb_timeout_ms)
+            return ERR_HEARTBEAT_LONGER;
         s.hb_timeout_ms = a->timeout_ms;
     }
     safety_heartbeat_beat(hal_ticks());
@@ -105,6 +106,7 @@ int handle_heartbeat(const struct cmd_heartbeat *a, struct fw_reply *r)
 void safety_heartbeat_beat(uint64_t tick)
 {
     s.hb_armed = 1;
+    s.hb_lapsed = 0;
     s.hb_last = tick;
 }
 
@@ -119,7 +121,8 @@ static int cause_present(uint64_t now)
 {
     switch (s.reason) {
     case REASON_HEARTBEAT_LOST:
-        return !s.hb_armed || now > heartbeat_expiry();
+        /* Until a heartbeat re-arms the watchdog. */
+        return !s.hb_armed || s.hb_lapsed || now > heartbeat_expiry();
     case REASON_ESTOP:
         return hal_estop_active();
     case REASON_VACUUM_LIMIT: {

@@ -172,8 +172,10 @@ int handle_plan_step(const struct cmd_plan_step *a, struct fw_reply *r)
         return ERR_BAD_ARGUMENT;
     if (a->exposure_us == 0)
         return ERR_BAD_ARGUMENT;
+    /* A planned on-time that reaches the limit would meet the LED bank's
+     * on-time cut on schedule (or one tick late): refused, not run. */
     uint64_t lit_us = (uint64_t)a->settle_us + a->exposure_us;
-    if (lit_us > FW_MAX_LED_ON_US)
+    if (lit_us >= FW_MAX_LED_ON_US)
         return ERR_ON_TIME_TOO_LONG;
     if (a->period_us < lit_us + FW_MIN_GAP_US || a->period_us < FW_MIN_PERIOD_US)
         return ERR_PERIOD_TOO_SHORT;

@@ -7,7 +7,10 @@
  *   t0 + period_us              the next step starts; plan_done after the last
  * Every time is computed from the schedule, never from when the previous
  * event actually ran, so lateness never accumulates.  Steps are checked
- * against the firmware limits when uploaded; a rejected step is not stored. */
+ * against the firmware limits when uploaded; a rejected step is not stored.
+ * A step's planned on-time, settle + exposure, must stay below
+ * FW_MAX_LED_ON_US; a late trigger rise stretches the real one, and the
+ * LED bank's own deadline then cuts it and latches led_on_time. */
 #ifndef FACEDOME_SEQUENCER_H
 #define FACEDOME_SEQUENCER_H
 

@@ -109,6 +109,9 @@ def c_header(schema: dict, h: int) -> str:
     ]
     for k, v in schema["constants"].items():
         lines.append(f"#define FW_{up(k)} {v}u")
+    longest = max(1 + payload_len(c) for c in schema["command"]) + FRAME_OVERHEAD
+    lines.append("/* The longest command frame: a longer length byte is noise (frame.h). */")
+    lines.append(f"#define PROTO_MAX_CMD_FRAME {longest}u")
     lines.append("")
     for table, prefix, _ in CODE_TABLES + TEXT_TABLES:
         lines.append("enum {")

@@ -97,7 +97,7 @@ static void host_frame(void *ctx, uint8_t seq, const uint8_t *payload, size_t n,
 
 void hal_write(const uint8_t *data, size_t n)
 {
-    frame_parser_feed(&host_parser, data, n, host_frame, NULL);
+    frame_parser_feed(&host_parser, fake_now, data, n, host_frame, NULL);
 }
 
 void fake_reset(uint64_t now)
@@ -112,18 +112,18 @@ void fake_reset(uint64_t now)
     fake_n_head_events = 0;
     fake_adc_override = -1;
     plant_init(&fake_plant, now);
-    frame_parser_init(&host_parser);
+    frame_parser_init(&host_parser, FRAME_MAX);
     fw_init();
 }
 
-void fake_rx(const uint8_t *data, size_t n) { fw_rx(data, n); }
+void fake_rx(const uint8_t *data, size_t n) { fw_rx(fake_now, data, n); }
 
 const struct rx_frame *fake_call(const uint8_t *payload, size_t n)
 {
     uint8_t out[FRAME_MAX];
     size_t len = frame_encode(out, host_seq++, payload, n);
     size_t before = fake_n_frames;
-    fw_rx(out, len);
+    fw_rx(fake_now, out, len);
     return fake_n_frames > before ? &fake_frames[fake_n_frames - 1] : NULL;
 }
 
@@ -205,6 +205,12 @@ void fake_run_until(uint64_t tick)
             fake_now = d;
         fw_poll();
     }
+    fake_now = tick;
+    fw_poll();
+}
+
+void fake_wake_at(uint64_t tick)
+{
     fake_now = tick;
     fw_poll();
 }

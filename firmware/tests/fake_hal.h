@@ -73,6 +73,9 @@ const struct head_event *fake_last_head(char kind);
 int fake_error_code(const struct rx_frame *f);
 /* Advances the clock to `tick`, running every event at its exact deadline. */
 void fake_run_until(uint64_t tick);
+/* A late main loop: the clock jumps to `tick` and one pass runs there,
+ * with every event due since then (none ran at its own deadline). */
+void fake_wake_at(uint64_t tick);
 /* Number of recorded events of one kind, and frames with a msg id. */
 size_t fake_count(char kind);
 size_t fake_count_msgs(uint8_t msg_id);

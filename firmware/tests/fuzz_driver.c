@@ -67,7 +67,8 @@ static size_t seed_stream(uint8_t *out)
     return n;
 }
 
-/* Cuts a stream into fuzz_rx.c chunks: [len-1 | time << 5][len bytes]. */
+/* Cuts a stream into fuzz_rx.c chunks: [len-1 | time << 5][len bytes];
+ * time 0 or 1 (20 ms) mostly, and one chunk in eight a late wake (7). */
 static size_t chunked(uint8_t *out, const uint8_t *in, size_t n)
 {
     size_t o = 0;
@@ -75,7 +76,8 @@ static size_t chunked(uint8_t *out, const uint8_t *in, size_t n)
         size_t len = 1 + next() % 32;
         if (len > n - i)
             len = n - i;
-        out[o++] = (uint8_t)((len - 1) | ((next() % 2) << 5));
+        unsigned t = next() % 8 == 0 ? 7u : next() % 2;
+        out[o++] = (uint8_t)((len - 1) | (t << 5));
         memcpy(out + o, in + i, len);
         o += len;
         i += len;
@@ -87,7 +89,7 @@ int main(int argc, char **argv)
 {
     long iters = argc > 1 ? atol(argv[1]) : 10000;
     static uint8_t buf[4096];
-    long lit = 0, pumped = 0;
+    long lit = 0, pumped = 0, cut = 0;
     for (long it = 0; it < iters; it++) {
         uint8_t stream[256];
         size_t n = chunked(buf, stream, seed_stream(stream));
@@ -104,15 +106,20 @@ int main(int argc, char **argv)
         }
         LLVMFuzzerTestOneInput(buf, n);
         lit += fake_count('L') > 0;
+        for (size_t e = 0; e < fake_n_events; e++)
+            if (fake_events[e].kind == 'S' && !strcmp(fake_events[e].name, "led_on_time")) {
+                cut++;
+                break;
+            }
         for (size_t e = 0; e < fake_n_head_events; e++)
             if (fake_head_events[e].kind == 'P' && fake_head_events[e].value > 0) {
                 pumped++;
                 break;
             }
     }
-    /* Report how many inputs got as far as lighting an LED: a driver that
-     * never gets there tests only the parser. */
-    printf("fuzz_rx: %ld inputs (%ld lit an LED, %ld ran the pump), invariants held\n",
-           iters, lit, pumped);
+    /* Report how many inputs got as far as lighting an LED, and as far as
+     * the on-time cut: a driver that never gets there tests only the parser. */
+    printf("fuzz_rx: %ld inputs (%ld lit an LED, %ld met the on-time cut, %ld ran the pump), "
+           "invariants held\n", iters, lit, cut, pumped);
     return 0;
 }

@@ -1,5 +1,6 @@
-/* Every safety path: argument limits, heartbeat loss, the LED on-time cut,
- * the flash-rate cap, e-stop, host stop, and when a shutdown may clear. */
+/* Every safety path: argument limits, heartbeat loss and its shorten-only
+ * timeout, the LED on-time deadline (also against a late main loop), the
+ * flash-rate cap, e-stop, host stop, and when a shutdown may clear. */
 #include <setjmp.h>
 #include <stdarg.h>
 #include <stddef.h>
@@ -96,6 +97,35 @@ static void heartbeat_can_shorten_never_lengthen(void **state)
     assert_int_equal(fake_count('S'), 1);
 }
 
+static void heartbeat_only_shortens_until_the_next_arm(void **state)
+{
+    (void)state;
+    /* Issue 17: after heartbeat(500), heartbeat(1000) lengthened it. */
+    assert_int_equal(fake_error_code(fake_heartbeat(500)), 0);
+    assert_int_equal(fake_error_code(fake_heartbeat(1000)), ERR_HEARTBEAT_LONGER);
+    assert_int_equal(fake_error_code(fake_heartbeat(501)), ERR_HEARTBEAT_LONGER);
+    assert_int_equal(safety_heartbeat_timeout_ms(), 500);
+    assert_int_equal(fake_error_code(fake_heartbeat(400)), 0);
+    assert_int_equal(fake_error_code(fake_heartbeat(400)), 0);  /* equal is no longer */
+    assert_int_equal(fake_error_code(fake_heartbeat(0)), 0);    /* keeps 400 */
+    fake_run_until(T0 + 400000);
+    assert_int_equal(fake_count('S'), 0);
+    fake_run_until(T0 + 400001);
+    assert_int_equal(safety_reason(), REASON_HEARTBEAT_LOST);
+    /* Lapsed, the watchdog is disarmed; the heartbeat that re-arms it may
+     * set a longer timeout, and is then held to it. */
+    uint64_t t = fake_now + 1000;
+    fake_now = t;
+    assert_int_equal(fake_error_code(fake_heartbeat(1000)), 0);
+    assert_int_equal(safety_heartbeat_timeout_ms(), 1000);
+    assert_int_equal(fake_error_code(fake_call_id(CMD_CLEAR_SHUTDOWN)), 0);
+    assert_int_equal(fake_error_code(fake_heartbeat(FW_HEARTBEAT_TIMEOUT_MS)), 0);
+    fake_run_until(t + 1000000);
+    assert_false(safety_latched());
+    fake_run_until(t + 1000001);
+    assert_int_equal(safety_reason(), REASON_HEARTBEAT_LOST);
+}
+
 static void heartbeats_keep_it_alive(void **state)
 {
     (void)state;
@@ -110,13 +140,87 @@ static void heartbeats_keep_it_alive(void **state)
 static void led_on_time_cut(void **state)
 {
     (void)state;
-    /* Light an LED behind the sequencer's back, as a stuck timer would. */
+    /* Light an LED behind the sequencer's back, as a stuck timer would:
+     * its own deadline cuts it the tick its on-time reaches the limit. */
     assert_int_equal(ledbank_on(12, 100, T0), 0);
-    fake_run_until(T0 + FW_MAX_LED_ON_US);
+    assert_int_equal(fw_next_deadline(), T0 + FW_MAX_LED_ON_US);
+    fake_run_until(T0 + FW_MAX_LED_ON_US - 1);
     assert_int_equal(fake_leds[12], 100);
-    fake_run_until(T0 + FW_MAX_LED_ON_US + 1);
+    fake_run_until(T0 + FW_MAX_LED_ON_US);
     assert_int_equal(fake_leds[12], 0);
     assert_int_equal(shutdown_msg_reason(), REASON_LED_ON_TIME);
+    const struct fake_event *off = &fake_events[fake_n_events - 2];
+    assert_int_equal(off->kind, 'L');
+    assert_int_equal(off->tick, T0 + FW_MAX_LED_ON_US);
+}
+
+static void step_reaching_the_on_time_limit_refused(void **state)
+{
+    (void)state;
+    /* Issue 17: settle 0 + exposure 250,000 us was accepted and its LED
+     * stayed on past the limit.  Planned on-times must stay below it. */
+    assert_int_equal(fake_error_code(fake_plan_step(0, 3, 1, 0, FW_MAX_LED_ON_US, 300000, 1)),
+                     ERR_ON_TIME_TOO_LONG);
+    assert_int_equal(fake_error_code(fake_plan_step(0, 3, 1, 1, FW_MAX_LED_ON_US - 1, 300000, 1)),
+                     ERR_ON_TIME_TOO_LONG);
+    assert_int_equal(fake_error_code(fake_plan_step(0, 3, 1, 1, FW_MAX_LED_ON_US - 2, 300000, 1)), 0);
+    const struct rx_frame *f = fake_call_id(CMD_GET_STATUS);
+    assert_int_equal(fake_le(f->payload + 4, 2), 1);
+}
+
+static void late_rise_cannot_stretch_the_pulse(void **state)
+{
+    (void)state;
+    /* A step 1 ms below the limit whose trigger rises 2 ms late (a busy
+     * main loop): the sequencer's off would come 1 ms past the limit; the
+     * LED bank's deadline cuts it at the limit and latches led_on_time. */
+    fake_heartbeat(0);
+    fake_plan_step(0, 7, 50, 1000, FW_MAX_LED_ON_US - 2000, 300000, 1);
+    uint64_t start = T0 + 1000;
+    fake_plan_start(start);
+    fake_wake_at(start);
+    assert_int_equal(fake_leds[7], 50);
+    assert_int_equal(fake_triggers, 0);
+    fake_wake_at(start + 3000);
+    assert_int_equal(fake_triggers, 1);
+    fake_run_until(start + 300000);
+    assert_int_equal(shutdown_msg_reason(), REASON_LED_ON_TIME);
+    const struct fake_event *e = fake_events;
+    size_t i = 0;
+    while (!(e[i].kind == 'L' && e[i].b == 0))
+        i++;
+    assert_int_equal(e[i].tick, start + FW_MAX_LED_ON_US);
+    assert_int_equal(fake_count_msgs(MSG_FRAME_REPORT), 0);
+}
+
+static void cut_wins_over_a_sequencer_off_in_the_same_pass(void **state)
+{
+    (void)state;
+    /* The main loop wakes once, 2 ms after both the step's LED-off and the
+     * on-time deadline: before, the sequencer's off ran first and hid the
+     * 252 ms pulse; now the cut runs first and latches. */
+    fake_heartbeat(0);
+    fake_plan_step(0, 7, 50, 0, FW_MAX_LED_ON_US - 1, 300000, 1);
+    uint64_t start = T0 + 1000;
+    fake_plan_start(start);
+    fake_wake_at(start);
+    fake_wake_at(start + FW_MAX_LED_ON_US + 2000);
+    assert_int_equal(fake_leds[7], 0);
+    assert_int_equal(fake_triggers, 0);
+    assert_int_equal(safety_reason(), REASON_LED_ON_TIME);
+}
+
+static void any_off_after_the_limit_latches(void **state)
+{
+    (void)state;
+    /* Whoever turns an LED off (an abort here), a pulse that reached the
+     * limit is reported. */
+    assert_int_equal(ledbank_on(4, 1, T0), 0);
+    ledbank_off(T0 + FW_MAX_LED_ON_US - 1);
+    assert_false(safety_latched());
+    assert_int_equal(ledbank_on(4, 1, T0 + 1000000), 0);
+    ledbank_off(T0 + 1000000 + FW_MAX_LED_ON_US);
+    assert_int_equal(safety_reason(), REASON_LED_ON_TIME);
 }
 
 static void flash_rate_cap(void **state)
@@ -201,7 +305,12 @@ int main(void)
         cmocka_unit_test_setup(heartbeat_loss_shuts_down_dark, setup),
         cmocka_unit_test_setup(heartbeat_can_shorten_never_lengthen, setup),
         cmocka_unit_test_setup(heartbeats_keep_it_alive, setup),
+        cmocka_unit_test_setup(heartbeat_only_shortens_until_the_next_arm, setup),
         cmocka_unit_test_setup(led_on_time_cut, setup),
+        cmocka_unit_test_setup(step_reaching_the_on_time_limit_refused, setup),
+        cmocka_unit_test_setup(late_rise_cannot_stretch_the_pulse, setup),
+        cmocka_unit_test_setup(cut_wins_over_a_sequencer_off_in_the_same_pass, setup),
+        cmocka_unit_test_setup(any_off_after_the_limit_latches, setup),
         cmocka_unit_test_setup(flash_rate_cap, setup),
         cmocka_unit_test_setup(only_one_led_ever, setup),
         cmocka_unit_test_setup(restart_right_after_abort_refused, setup),

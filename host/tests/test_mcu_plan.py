@@ -41,7 +41,7 @@ def test_plan_limits():
     with pytest.raises(PlanError, match="at most"):
         validate_plan([step()] * (CONSTANTS["max_steps"] + 1))
     with pytest.raises(PlanError, match="caps a sequence"):
-        validate_plan([step(period_us=250_000 + 1000, settle_us=0, exposure_us=250_000)] * 240)
+        validate_plan([step(period_us=250_000 + 1000, settle_us=0, exposure_us=249_999)] * 240)
 
 
 def test_schedule():

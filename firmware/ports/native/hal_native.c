@@ -76,6 +76,11 @@ uint64_t hal_ticks(void)
 {
     if (virtual_time)
         return vnow;
+    return hal_native_real_us();
+}
+
+uint64_t hal_native_real_us(void)
+{
     struct timespec ts;
     clock_gettime(CLOCK_MONOTONIC, &ts);
     return (uint64_t)ts.tv_sec * 1000000u + (uint64_t)ts.tv_nsec / 1000u;

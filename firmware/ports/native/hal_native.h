@@ -15,6 +15,9 @@ void hal_native_init(int link_fd, FILE *trace);
 void hal_native_virtual_time(uint64_t start);
 int hal_native_is_virtual(void);
 void hal_native_set_time(uint64_t tick);
+/* CLOCK_MONOTONIC in microseconds, whatever the tick clock: the link's
+ * idle gap is real time even while virtual time stands still. */
+uint64_t hal_native_real_us(void);
 /* Where answers go: the link that delivered the last bytes. */
 void hal_native_route(enum native_link link);
 void hal_native_slcan_fd(int fd);

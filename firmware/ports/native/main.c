@@ -111,7 +111,7 @@ static void run_loop(struct pollfd *pfd, const sigset_t *waitmask)
             hal_native_drain_echo();
             if (i == FD_LINK) {
                 hal_native_route(LINK_PTY);
-                fw_rx(buf, (size_t)n);
+                fw_rx(hal_native_real_us(), buf, (size_t)n);
             } else if (i == FD_SLCAN) {
                 slcan_feed(buf, (size_t)n);
             } else {

@@ -86,7 +86,7 @@ static void frame_in(void)
     if (len) {
         hal_native_route(LINK_SLCAN);
         fw_poll();
-        fw_rx(rx.buf, len);
+        fw_rx(hal_native_real_us(), rx.buf, len);
     }
 }
 

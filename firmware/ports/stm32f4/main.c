@@ -23,7 +23,7 @@ int main(void)
         board_exposure_drain();
         fw_poll();
         if (n)
-            fw_rx(buf, n);
+            fw_rx(hal_ticks(), buf, n);
         usart_tx_pump();
         /* Sleep only with nothing to do; an interrupt between the check and
          * the WFI still wakes it, as WFI wakes on pending interrupts. */

@@ -84,9 +84,9 @@ class PlanStep:
             raise PlanError(f"trigger_mask {self.trigger_mask:#x} names lines beyond {limits.n_triggers}")
         if self.exposure_us == 0 or self.exposure_us > 0xFFFFFFFF or self.settle_us > 0xFFFFFFFF:
             raise PlanError(f"exposure_us {self.exposure_us} must be 1..2^32-1 us")
-        if self.lit_us > limits.max_led_on_us:
-            raise PlanError(f"settle_us + exposure_us = {self.lit_us} us exceeds the firmware "
-                            f"maximum LED on-time of {limits.max_led_on_us} us")
+        if self.lit_us >= limits.max_led_on_us:
+            raise PlanError(f"settle_us + exposure_us = {self.lit_us} us reaches the firmware "
+                            f"maximum LED on-time of {limits.max_led_on_us} us (it must stay below)")
         min_period = max(self.lit_us + limits.min_gap_us, limits.min_period_us)
         if self.period_us < min_period or self.period_us > 0xFFFFFFFF:
             raise PlanError(f"period_us {self.period_us} is below the {min_period} us this step needs "

@@ -4,7 +4,7 @@ firmware/protocol/commands.toml.  Do not edit; regenerate with
 """
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x3b936819
+SCHEMA_HASH = 0x6cf3464d
 
 CONSTANTS = {
     'tick_hz': 1000000,
@@ -95,7 +95,7 @@ PUMP_STATES = {
 SHUTDOWN_REASONS = {
     0: ('none', 'no shutdown'),
     1: ('heartbeat_lost', 'the host stopped sending heartbeats; all lights are off. Check the host daemon and the cable, then clear the shutdown.'),
-    2: ('led_on_time', "an LED stayed on longer than the firmware's maximum on-time and was cut. This is a firmware or timer fault: report it."),
+    2: ('led_on_time', "an LED stayed on for the firmware's maximum on-time and was cut (its own deadline, whatever the sequence planned). A late trigger or a stalled controller did it: report it with the firmware log."),
     3: ('flash_rate', "LEDs flashed faster than the firmware's flash-rate cap; all lights are off. This is a firmware or timer fault: report it."),
     4: ('estop', 'the emergency stop was pressed; all lights are off and the vent is open. Release the button, then clear the shutdown.'),
     5: ('vacuum_limit', 'suction exceeded the firmware vacuum limit; the pump is off and the vent is open. Lift the sensor head, check the membrane, then clear the shutdown.'),
@@ -115,10 +115,11 @@ ERRORS = {
     7: ('plan_empty', 'the plan has no steps'),
     8: ('start_in_past', 'plan_start tick is in the past or too far in the future (resynchronise the clock)'),
     9: ('plan_too_long', "the plan's total time exceeds the firmware sequence-time cap"),
-    10: ('on_time_too_long', "settle_us + exposure_us exceeds the firmware's maximum LED on-time"),
+    10: ('on_time_too_long', "settle_us + exposure_us reaches the firmware's maximum LED on-time (it must stay below it)"),
     11: ('period_too_short', 'period_us is shorter than settle + exposure + gap, or than the flash-rate cap allows'),
     12: ('no_heartbeat', 'a plan may only start while the host heartbeat is running'),
     13: ('not_shutdown', 'there is no latched shutdown to clear'),
+    14: ('heartbeat_longer', "the armed heartbeat watchdog's timeout can only be shortened; a longer one may be set by the heartbeat that next arms it (after the watchdog lapses, or after a reset)"),
 }
 
 PUMP_EVENTS = {
