@@ -22,6 +22,16 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 
 RIG = "test_session_cli_rigs:sim_rig"
 TOKEN = "a-long-enough-test-token"
+URL = "http://127.0.0.1:8750"          # the address the in-process clients below speak as; nothing binds it
+WS = "ws://127.0.0.1:8750/ws/state"
+
+
+def service_at(store: Path, *args) -> DaemonService:
+    return DaemonService(store, *args, url=URL)
+
+
+def client_of(app) -> TestClient:
+    return TestClient(app, base_url=URL)
 
 
 def fresh_store(path: Path) -> Path:
@@ -51,8 +61,8 @@ def test_only_loopback_may_go_without_a_token():
 
 
 def test_with_a_token_every_request_needs_the_bearer_header(tmp_path):
-    app = create_app(DaemonService(tmp_path, RIG), token=TOKEN)
-    with TestClient(app) as client:
+    app = create_app(service_at(tmp_path, RIG), token=TOKEN)
+    with client_of(app) as client:
         for path in ("/", "/api/state", "/api/sessions", "/static/dashboard.js"):
             assert client.get(path).status_code == 401
         assert client.post("/api/abort").status_code == 401
@@ -60,32 +70,32 @@ def test_with_a_token_every_request_needs_the_bearer_header(tmp_path):
         good = {"Authorization": f"Bearer {TOKEN}"}
         assert client.get("/api/state", headers=good).status_code == 200
         with pytest.raises(WebSocketDisconnect) as closed:
-            with client.websocket_connect("/ws/state") as ws:
+            with client.websocket_connect(WS) as ws:
                 ws.receive_text()
         assert closed.value.code == 1008
-        with client.websocket_connect("/ws/state", headers=good) as ws:
+        with client.websocket_connect(WS, headers=good) as ws:
             assert "capture" in json.loads(ws.receive_text())
 
 
 def test_a_stale_calibration_is_refused_before_anything_lights(tmp_path):
-    with TestClient(create_app(DaemonService(tmp_path, RIG))) as client:
+    with client_of(create_app(service_at(tmp_path, RIG))) as client:
         reply = client.post("/api/capture", json={"subject": "S0001"})
         assert reply.status_code == 409
         assert "no calibration" in reply.json()["error"] and "allow-stale" in reply.json()["hint"]
         bad = client.post("/api/capture", json={"subject": "S0001", "colour": "blue"})
-        assert bad.status_code == 400 and "unknown capture settings" in bad.json()["error"]
-        assert client.post("/api/capture", json={"subject": "Jane Doe"}).status_code == 400
+        assert bad.status_code == 422 and "colour" in bad.json()["error"]
+        assert client.post("/api/capture", json={"subject": "Jane Doe"}).status_code == 422
         assert not client.get("/api/state").json()["daemon"]["busy"]
 
 
 @pytest.mark.slow
 def test_a_capture_runs_streams_its_state_and_lands_in_the_catalog(tmp_path):
-    service = DaemonService(fresh_store(tmp_path), RIG, {"n_leds": 8, "n_cameras": 2, "size_px": 24})
-    with TestClient(create_app(service)) as client:
+    service = service_at(fresh_store(tmp_path), RIG, {"n_leds": 8, "n_cameras": 2, "size_px": 24})
+    with client_of(create_app(service)) as client:
         assert client.post("/api/capture", json={"subject": "S0003", "frame_period_us": 50_000}).json()["ok"]
         assert client.post("/api/capture", json={"subject": "S0003"}).status_code == 409
         seen = []
-        with client.websocket_connect("/ws/state") as ws:
+        with client.websocket_connect(WS) as ws:
             while True:
                 state = json.loads(ws.receive_text())
                 seen.append(state["capture"]["frames_done"])

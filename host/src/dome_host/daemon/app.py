@@ -8,12 +8,15 @@
 ``POST /api/abort``      stop the running capture (every LED off, frames kept)
 ``GET  /api/sessions``   the catalog's sessions
 ``GET  /api/sessions/X`` one session (``?validate=true`` checks its folder)
+``POST /api/login``      trade the token for a session cookie (a browser)
+``POST /api/logout``     drop that cookie
 ``WS   /ws/state``       the state above, pushed whenever it changes
+``GET  /openapi.json``   this API, its documents and its refusals (OpenAPI 3)
 =======================  ====================================================
 
-With a token every request, the WebSocket handshake included, must carry
-``Authorization: Bearer <token>``; a request without it is refused (401,
-or WebSocket close code 1008) before it reaches any handler.
+Every request passes :class:`dome_host.daemon.guard.RequestGuard` first
+(Host and Origin allow-list, token or cookie, JSON bodies of bounded size);
+the documents are the typed, bounded models of :mod:`dome_host.daemon.models`.
 """
 
 from __future__ import annotations
@@ -23,42 +26,33 @@ import hmac
 import json
 from pathlib import Path
 
-from fastapi import FastAPI, Request, WebSocket, WebSocketDisconnect
+from fastapi import FastAPI, Query, Request, WebSocket, WebSocketDisconnect
+from fastapi import Path as PathParam
+from fastapi.exceptions import RequestValidationError
 from fastapi.responses import FileResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from dome_host.catalog import StaleCalibration
-from dome_host.daemon.service import DaemonService, request_from_json
-from dome_host.errors import DomeError, UsageError
+from dome_host.daemon.guard import RequestGuard, allowed_hosts, set_cookie_header
+from dome_host.daemon.models import (UID_PREFIX, AbortReply, CaptureBody, ErrorReply, LoginBody,
+                                     LoginReply, SessionList, SessionRow, StartReply, StateReply)
+from dome_host.daemon.service import DaemonService
+from dome_host.errors import EXIT_DATA, EXIT_USAGE, DomeError, UsageError
 
 DASHBOARD = Path(__file__).resolve().parent.parent / "dashboard"
 PUSH_POLL_S = 0.1
 PUSH_KEEPALIVE_S = 2.0
 
 
-class BearerAuth:
-    """ASGI middleware: refuse any HTTP request or WebSocket without the bearer token."""
+def _error(description: str) -> dict:
+    return {"model": ErrorReply, "description": description}
 
-    def __init__(self, app, token: str):
-        self.app = app
-        self.expected = f"Bearer {token}".encode()
 
-    async def __call__(self, scope, receive, send):
-        if scope["type"] not in ("http", "websocket"):
-            return await self.app(scope, receive, send)
-        given = dict(scope.get("headers") or ()).get(b"authorization", b"")
-        if hmac.compare_digest(given, self.expected):
-            return await self.app(scope, receive, send)
-        if scope["type"] == "websocket":
-            await receive()                      # the websocket.connect event
-            await send({"type": "websocket.close", "code": 1008})
-            return
-        body = json.dumps({"ok": False, "error": "this daemon requires 'Authorization: Bearer <token>'",
-                           "code": 2}).encode()
-        await send({"type": "http.response.start", "status": 401,
-                    "headers": [(b"content-type", b"application/json"),
-                                (b"www-authenticate", b"Bearer")]})
-        await send({"type": "http.response.body", "body": body})
+GUARDED = {401: _error("no token or session cookie (only when the daemon has a token)"),
+           403: _error("a Host or Origin other than the daemon's own")}
+WITH_BODY = {**GUARDED, 413: _error("the body is larger than the daemon reads"),
+             415: _error("the body is not application/json"),
+             422: _error("the body is not JSON, or not a valid request (what and where in 'detail')")}
 
 
 def _status_of(err: DomeError) -> int:
@@ -66,46 +60,94 @@ def _status_of(err: DomeError) -> int:
         return 409
     if isinstance(err, UsageError):
         return 409 if "already" in err.message else 400
-    return 500
+    return 409 if err.code == EXIT_DATA else 503
 
 
-def create_app(service: DaemonService, token: str | None = None) -> FastAPI:
-    app = FastAPI(title="facedome daemon", docs_url=None, redoc_url=None, openapi_url=None)
+def _sentence(errors: list[dict]) -> str:
+    parts = []
+    for e in errors[:5]:
+        where = ".".join(str(p) for p in e.get("loc", ()) if p != "body") or "the request"
+        parts.append(f"{where}: {e.get('msg', 'invalid').removeprefix('Value error, ')}")
+    more = f" (and {len(errors) - 5} more)" if len(errors) > 5 else ""
+    return "the request is not valid; nothing was started: " + "; ".join(parts) + more
+
+
+def create_app(service: DaemonService, token: str | None = None,
+               allowed_hosts=None) -> RequestGuard:
+    """The API behind its guard; ``allowed_hosts`` default to the host and port of ``service.url``."""
+    app = FastAPI(title="facedome daemon", version="1", docs_url=None, redoc_url=None,
+                  description="The acquisition daemon of one dome: start, watch and abort captures. "
+                              "Only the daemon's own Host and Origin are served; with a token, "
+                              "every request needs 'Authorization: Bearer <token>' or the session "
+                              "cookie of POST /api/login.")
 
     @app.exception_handler(DomeError)
     async def dome_error(_request: Request, err: DomeError):
         return JSONResponse({"ok": False, "error": err.message, "hint": err.hint, "code": err.code},
                             status_code=_status_of(err))
 
-    @app.get("/")
-    async def index():
+    @app.exception_handler(RequestValidationError)
+    async def invalid(_request: Request, err: RequestValidationError):
+        detail = [{"loc": [str(p) for p in e.get("loc", ())], "msg": str(e.get("msg", "")),
+                   "type": str(e.get("type", ""))} for e in err.errors()]
+        return JSONResponse({"ok": False, "error": _sentence(detail), "code": EXIT_USAGE,
+                             "hint": "see 'detail' for each field, and /openapi.json for the bounds",
+                             "detail": detail}, status_code=422)
+
+    @app.get("/", response_class=FileResponse, summary="the dashboard",
+             responses={200: {"content": {"text/html": {}}, "description": "the dashboard page"},
+                        303: {"description": "a right token: the session cookie is set, go to /"},
+                        401: {"content": {"text/html": {}, "application/json": {"schema": {
+                            "$ref": "#/components/schemas/ErrorReply"}}},
+                            "description": "no token or cookie: the login page, or a wrong token"},
+                        403: GUARDED[403]})
+    async def index(token: str | None = Query(None, max_length=500,
+                                              description="the daemon's token, traded for a cookie")):
         return FileResponse(DASHBOARD / "index.html", headers={"cache-control": "no-store"})
 
-    @app.get("/api/state")
+    @app.get("/api/state", response_model=StateReply, responses=GUARDED)
     async def state():
         return service.state()
 
-    @app.post("/api/capture")
-    async def capture(request: Request):
-        try:
-            body = await request.json()
-        except ValueError:
-            raise UsageError("the capture request is not JSON") from None
-        if not isinstance(body, dict):
-            raise UsageError("the capture request must be a JSON object")
-        return service.start_capture(request_from_json(body))
+    @app.post("/api/capture", response_model=StartReply,
+              responses={**WITH_BODY, 400: _error("no session matches the resume reference"),
+                         409: _error("a capture runs already, or the calibration is stale or missing"),
+                         503: _error("the store cannot be read or written")})
+    async def capture(body: CaptureBody):
+        return service.start_capture(body.to_request())
 
-    @app.post("/api/abort")
+    @app.post("/api/abort", response_model=AbortReply, responses=WITH_BODY)
     async def abort():
         return service.abort()
 
-    @app.get("/api/sessions")
+    @app.get("/api/sessions", response_model=SessionList, responses=GUARDED)
     async def sessions():
         return {"sessions": service.sessions()}
 
-    @app.get("/api/sessions/{ref}")
-    async def session(ref: str, validate: bool = False):
+    @app.get("/api/sessions/{ref}", response_model=SessionRow,
+             responses={**GUARDED, 400: _error("no session, or several, match the uid prefix"),
+                        409: _error("the session folder is not readable"),
+                        422: _error("the uid prefix is not hexadecimal")})
+    async def session(ref: str = PathParam(pattern=UID_PREFIX, description="a session uid or a prefix"),
+                      validate: bool = False):
         return await asyncio.to_thread(service.session, ref, validate)
+
+    @app.post("/api/login", response_model=LoginReply,
+              responses={**WITH_BODY, 400: _error("this daemon has no token"),
+                         401: _error("the token is wrong")})
+    async def login(body: LoginBody):
+        if not token:
+            raise UsageError("this daemon has no token: open / directly")
+        if not hmac.compare_digest(body.token.encode(), token.encode()):
+            return JSONResponse({"ok": False, "error": "the token is wrong", "code": EXIT_USAGE,
+                                 "hint": "ask whoever runs the daemon for its token"}, status_code=401)
+        name, value = set_cookie_header(token)
+        return JSONResponse({"ok": True}, headers={name.decode(): value.decode()})
+
+    @app.post("/api/logout", response_model=LoginReply, responses=WITH_BODY)
+    async def logout():
+        name, value = set_cookie_header(None)
+        return JSONResponse({"ok": True}, headers={name.decode(): value.decode()})
 
     @app.websocket("/ws/state")
     async def ws_state(ws: WebSocket):
@@ -124,6 +166,15 @@ def create_app(service: DaemonService, token: str | None = None) -> FastAPI:
             return
 
     app.mount("/static", StaticFiles(directory=DASHBOARD), name="static")
-    if token:
-        return BearerAuth(app, token)
-    return app
+    if allowed_hosts is None:
+        allowed_hosts = hosts_of_url(service.url)
+    return RequestGuard(app, allowed_hosts, token)
+
+
+def hosts_of_url(url: str | None) -> list[str]:
+    """The Host values a daemon at ``url`` answers to (loopback under each of its names)."""
+    if not url:
+        raise UsageError("the daemon needs its own address to know which Host and Origin to serve")
+    hostport = url.split("://", 1)[-1].rstrip("/")
+    host, _, port = hostport.rpartition(":")
+    return allowed_hosts(host.strip("[]"), int(port))

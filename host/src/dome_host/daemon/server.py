@@ -2,9 +2,11 @@
 
 A daemon bound beyond loopback can light the dome for anyone on the
 network, so it refuses to start without a token, and then every request
-must carry it (:class:`dome_host.daemon.app.BearerAuth`).  The token comes
-from ``--token`` or, better (a command line is visible to every user),
-from ``$DOME_DAEMON_TOKEN``.
+must carry it, or the session cookie a browser gets for it once
+(:class:`dome_host.daemon.guard.RequestGuard`).  The token comes from
+``--token`` or, better (a command line is visible to every user), from
+``$DOME_DAEMON_TOKEN``.  Whatever the address, only requests naming the
+daemon's own address as Host, and pages of its own origin, are served.
 """
 
 from __future__ import annotations
@@ -18,6 +20,7 @@ import time
 import uvicorn
 
 from dome_host.daemon.app import create_app
+from dome_host.daemon.guard import allowed_hosts, host_port
 from dome_host.daemon.service import DaemonService
 from dome_host.errors import HardwareError, UsageError
 
@@ -48,6 +51,19 @@ def resolve_token(host: str, token: str | None) -> str | None:
     return token
 
 
+def listen(host: str, port: int) -> socket.socket:
+    """A socket bound to ``host``:``port`` (0: any free port); HardwareError if it is taken."""
+    sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
+    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+    try:
+        sock.bind((host.strip("[]"), port))
+    except OSError as exc:
+        sock.close()
+        raise HardwareError(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
+                            hint="choose another --port, or stop the daemon that holds it") from exc
+    return sock
+
+
 def free_port(host: str = DEFAULT_HOST) -> int:
     with socket.socket() as s:
         s.bind((host, 0))
@@ -57,24 +73,24 @@ def free_port(host: str = DEFAULT_HOST) -> int:
 def build(store, host: str, port: int, token: str | None, rig_spec: str | None,
           rig_options: dict | None = None):
     token = resolve_token(host, token)
-    url = f"http://{host}:{port}"
+    url = f"http://{host_port(host, port)}"
     service = DaemonService(store, rig_spec, rig_options, url=url)
-    return service, create_app(service, token)
+    return service, create_app(service, token, allowed_hosts(host, port))
 
 
 def serve(store, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, token: str | None = None,
           rig_spec: str | None = None, rig_options: dict | None = None) -> dict:
     """Serve until interrupted (SIGINT/SIGTERM); a running capture is aborted first."""
     service, app = build(store, host, port, token, rig_spec, rig_options)
+    sock = listen(host, port)
     print(f"dome daemon: serving {service.url} (store {service.store}, rig {rig_spec or 'none'})",
           flush=True)
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="off")
     server = uvicorn.Server(config)
     try:
-        server.run()
-    except OSError as exc:
-        raise HardwareError(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
-                            hint="choose another --port, or stop the daemon that holds it") from exc
+        server.run(sockets=[sock])
+    finally:
+        sock.close()
     if service.busy:
         service.abort()
         service.wait(10.0)
@@ -86,12 +102,15 @@ class BackgroundServer:
 
     def __init__(self, store, rig_spec: str | None, rig_options: dict | None = None,
                  host: str = DEFAULT_HOST, port: int | None = None, token: str | None = None):
-        port = port or free_port(host)
+        # bound here and handed to uvicorn, so a port of 0 is this server's own from the start
+        self._socket = listen(host, port or 0)
+        port = self._socket.getsockname()[1]
         self.service, app = build(store, host, port, token, rig_spec, rig_options)
         self.url = self.service.url
         self._server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning",
                                                      lifespan="off"))
-        self._thread = threading.Thread(target=self._server.run, name="daemon", daemon=True)
+        self._thread = threading.Thread(target=self._server.run, kwargs={"sockets": [self._socket]},
+                                        name="daemon", daemon=True)
 
     def __enter__(self) -> "BackgroundServer":
         self._thread.start()
@@ -108,3 +127,4 @@ class BackgroundServer:
             self.service.wait(10.0)
         self._server.should_exit = True
         self._thread.join(10.0)
+        self._socket.close()

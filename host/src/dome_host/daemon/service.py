@@ -11,27 +11,14 @@ from __future__ import annotations
 
 import threading
 import time
-from dataclasses import fields
 from pathlib import Path
 
-from dome_host.catalog import Catalog, check_pseudonym
+from dome_host.catalog import Catalog
+from dome_host.errors import DomeError, UsageError
+from dome_host.pseudonym import validate_pseudonym
 from dome_host.rigs.providers import open_rig
 from dome_host.session.job import CaptureJob, CaptureRequest, initial_state
-from dome_host.errors import DomeError, UsageError
 from dome_host.session.validate import validate_session
-
-def request_from_json(body: dict) -> CaptureRequest:
-    """A CaptureRequest from a JSON body; unknown keys are errors (config is strict)."""
-    known = {f.name for f in fields(CaptureRequest)}
-    unknown = set(body) - known
-    if unknown:
-        raise UsageError(f"unknown capture settings: {', '.join(sorted(unknown))}",
-                         hint=f"known settings: {', '.join(sorted(known))}")
-    body = dict(body)
-    for key in ("exposures_us", "leds"):
-        if body.get(key) is not None:
-            body[key] = tuple(int(x) for x in body[key])
-    return CaptureRequest(**body)
 
 
 class DaemonService:
@@ -69,9 +56,9 @@ class DaemonService:
                 raise UsageError("a capture is already running",
                                  hint="wait for it to finish or abort it first")
             if request.resume:
-                request.resume = self.catalog.find_session(request.resume)["folder"]
+                request.resume = self._find(request.resume)["folder"]
             else:
-                check_pseudonym(request.subject)
+                validate_pseudonym(request.subject)
                 self.catalog.sync()
                 self.catalog.calibration_for_capture(request.allow_stale_calibration)
             job = CaptureJob(self.store, request, on_update=self._bump, lock_url=self.url)
@@ -118,8 +105,16 @@ class DaemonService:
         self.catalog.sync()
         return self.catalog.sessions()
 
+    def _find(self, ref: str) -> dict:
+        """The catalog row of ``ref``; a reference no folder can have is a UsageError, not a crash."""
+        try:
+            return self.catalog.find_session(ref)
+        except (OSError, ValueError, KeyError) as exc:
+            raise UsageError(f"no session folder can be found at {ref!r}: {exc}",
+                             hint="give a session's uid prefix (GET /api/sessions lists them)") from None
+
     def session(self, ref: str, validate: bool = False) -> dict:
-        row = self.catalog.find_session(ref)
+        row = self._find(ref)
         if validate:
             row["validation"] = validate_session(Path(row["folder"]))
         return row

@@ -26,6 +26,7 @@ from dome_host.store.capture_lock import CaptureLock
 from dome_host.rigs.providers import led_channels
 from dome_host.daemon.thumbnails import thumbnail
 from dome_host.errors import DomeError, SafetyShutdown
+from dome_host.mcu.plan import validate_plan
 from dome_host.protocol.dictionary import COMMANDS
 from dome_host.session.capture import CaptureAborted, run_capture
 from dome_host.session.manifest import session_manifest
@@ -190,6 +191,7 @@ class CaptureJob:
                            trigger_lines=dict(handle.trigger_lines), order=req.order,
                            settle_us=req.settle_us, frame_period_us=req.frame_period_us)
         plan.validate()
+        validate_plan(plan.controller_steps())     # the firmware's limits, before the folder exists
         infos = {name: cam.info for name, cam in handle.cameras.items()}
         manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator)
         shapes = {n: (i.height, i.width, i.channels) for n, i in infos.items()}
