@@ -46,7 +46,8 @@ class Strict(BaseModel):
 class CaptureBody(Strict):
     """``POST /api/capture``: a new session, or a resume of one (``resume`` and nothing else)."""
 
-    subject: str = Field("", max_length=PSEUDONYM_MAX_CHARS, pattern=f"{PSEUDONYM_PATTERN}|^$",
+    subject: str = Field("", max_length=PSEUDONYM_MAX_CHARS,
+                         json_schema_extra={"pattern": f"{PSEUDONYM_PATTERN}|^$"},   # checked below
                          description="the subject's pseudonym (e.g. S0042); required unless resuming")
     exposures_us: list[Exposure] = Field(list(DEFAULTS.exposures_us), min_length=1,
                                          max_length=LIMITS.max_steps,
