@@ -71,3 +71,39 @@ def test_the_page_shows_live_progress_and_its_abort_button_stops_the_capture(tmp
     manifest = json.loads((session / "session.json").read_text())
     assert manifest["status"] == "incomplete"
     assert any(json.loads(line).get("status") == "fault" for line in (session / "events.jsonl").open())
+
+
+def test_with_a_token_the_browser_logs_in_once_and_the_dashboard_runs_on_the_cookie(tmp_path, browser_page):
+    page = browser_page
+    token = "a-long-enough-dashboard-token"
+    Catalog(tmp_path).add_calibration("cal", dt.datetime.now(dt.timezone.utc).isoformat(), 24.0, "calibration/x")
+    with BackgroundServer(tmp_path, "test_session_cli_rigs:sim_rig", {"n_leds": 30, "n_cameras": 1, "size_px": 16},
+                          token=token) as daemon:
+        reply = page.goto(daemon.url + "/")
+        assert reply.status == 401 and page.locator("#token").count() == 1      # the login page
+        page.fill("#token", "not-the-token-at-all")
+        page.click("#login button[type=submit]")
+        page.wait_for_function("document.querySelector('#message').textContent.includes('wrong')",
+                               timeout=10_000)
+        page.fill("#token", token)
+        page.click("#login button[type=submit]")
+        page.wait_for_selector("#link.on", timeout=15_000)          # the dashboard, its WebSocket live
+        assert page.evaluate("document.cookie") == ""                  # HttpOnly: no script reads it
+        [cookie] = page.context.cookies()
+        assert cookie["httpOnly"] and cookie["sameSite"] == "Strict" and token not in cookie["value"]
+        page.fill("#subject", "S0006")
+        page.click("#start button[type=submit]")
+        page.wait_for_function("parseInt(document.querySelector('#frames').textContent) > 0", timeout=30_000)
+        page.click("#abort")
+        page.wait_for_function("['aborted', 'complete'].includes(document.querySelector('#phase').textContent)",
+                               timeout=15_000)
+        daemon.service.wait(10)
+        # the token in the address, once: the browser keeps the cookie and the address drops the token
+        other = page.context.browser.new_page()
+        try:
+            other.goto(f"{daemon.url}/?token={token}")
+            other.wait_for_selector("#link.on", timeout=15_000)
+            assert "token" not in other.url
+        finally:
+            other.close()
+    assert list(tmp_path.glob("sub-S0006/ses-*"))

@@ -29,14 +29,14 @@ from pathlib import Path
 from fastapi import FastAPI, Query, Request, WebSocket, WebSocketDisconnect
 from fastapi import Path as PathParam
 from fastapi.exceptions import RequestValidationError
-from fastapi.responses import FileResponse, JSONResponse
+from fastapi.responses import HTMLResponse, JSONResponse
 from fastapi.staticfiles import StaticFiles
 
 from dome_host.catalog import StaleCalibration
 from dome_host.daemon.guard import RequestGuard, allowed_hosts, set_cookie_header
 from dome_host.daemon.models import (UID_PREFIX, AbortReply, CaptureBody, ErrorReply, LoginBody,
                                      LoginReply, SessionList, SessionRow, StartReply, StateReply)
-from dome_host.daemon.service import DaemonService
+from dome_host.daemon.service import DaemonService, SessionNotFound
 from dome_host.errors import EXIT_DATA, EXIT_USAGE, DomeError, UsageError
 
 DASHBOARD = Path(__file__).resolve().parent.parent / "dashboard"
@@ -58,6 +58,8 @@ WITH_BODY = {**GUARDED, 413: _error("the body is larger than the daemon reads"),
 def _status_of(err: DomeError) -> int:
     if isinstance(err, StaleCalibration):
         return 409
+    if isinstance(err, SessionNotFound):
+        return 404
     if isinstance(err, UsageError):
         return 409 if "already" in err.message else 400
     return 409 if err.code == EXIT_DATA else 503
@@ -94,7 +96,9 @@ def create_app(service: DaemonService, token: str | None = None,
                              "hint": "see 'detail' for each field, and /openapi.json for the bounds",
                              "detail": detail}, status_code=422)
 
-    @app.get("/", response_class=FileResponse, summary="the dashboard",
+    page = (DASHBOARD / "index.html").read_bytes()
+
+    @app.get("/", response_class=HTMLResponse, summary="the dashboard",
              responses={200: {"content": {"text/html": {}}, "description": "the dashboard page"},
                         303: {"description": "a right token: the session cookie is set, go to /"},
                         401: {"content": {"text/html": {}, "application/json": {"schema": {
@@ -103,14 +107,14 @@ def create_app(service: DaemonService, token: str | None = None,
                         403: GUARDED[403]})
     async def index(token: str | None = Query(None, max_length=500,
                                               description="the daemon's token, traded for a cookie")):
-        return FileResponse(DASHBOARD / "index.html", headers={"cache-control": "no-store"})
+        return HTMLResponse(page, headers={"cache-control": "no-store"})
 
     @app.get("/api/state", response_model=StateReply, responses=GUARDED)
     async def state():
         return service.state()
 
     @app.post("/api/capture", response_model=StartReply,
-              responses={**WITH_BODY, 400: _error("no session matches the resume reference"),
+              responses={**WITH_BODY, 404: _error("no session, or several, match the resume reference"),
                          409: _error("a capture runs already, or the calibration is stale or missing"),
                          503: _error("the store cannot be read or written")})
     async def capture(body: CaptureBody):
@@ -125,7 +129,7 @@ def create_app(service: DaemonService, token: str | None = None,
         return {"sessions": service.sessions()}
 
     @app.get("/api/sessions/{ref}", response_model=SessionRow,
-             responses={**GUARDED, 400: _error("no session, or several, match the uid prefix"),
+             responses={**GUARDED, 404: _error("no session, or several, match the uid prefix"),
                         409: _error("the session folder is not readable"),
                         422: _error("the uid prefix is not hexadecimal")})
     async def session(ref: str = PathParam(pattern=UID_PREFIX, description="a session uid or a prefix"),
@@ -133,11 +137,10 @@ def create_app(service: DaemonService, token: str | None = None,
         return await asyncio.to_thread(service.session, ref, validate)
 
     @app.post("/api/login", response_model=LoginReply,
-              responses={**WITH_BODY, 400: _error("this daemon has no token"),
-                         401: _error("the token is wrong")})
+              responses={**WITH_BODY, 401: _error("the token is wrong")})
     async def login(body: LoginBody):
-        if not token:
-            raise UsageError("this daemon has no token: open / directly")
+        if not token:            # nothing to trade: every request is served without one
+            return {"ok": True}
         if not hmac.compare_digest(body.token.encode(), token.encode()):
             return JSONResponse({"ok": False, "error": "the token is wrong", "code": EXIT_USAGE,
                                  "hint": "ask whoever runs the daemon for its token"}, status_code=401)

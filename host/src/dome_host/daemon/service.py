@@ -21,6 +21,10 @@ from dome_host.session.job import CaptureJob, CaptureRequest, initial_state
 from dome_host.session.validate import validate_session
 
 
+class SessionNotFound(UsageError):
+    """No session, or more than one, matches a reference (the API answers 404)."""
+
+
 class DaemonService:
     def __init__(self, store: Path, rig_spec: str | None, rig_options: dict | None = None,
                  url: str | None = None):
@@ -109,8 +113,10 @@ class DaemonService:
         """The catalog row of ``ref``; a reference no folder can have is a UsageError, not a crash."""
         try:
             return self.catalog.find_session(ref)
+        except UsageError as err:
+            raise SessionNotFound(err.message, hint=err.hint) from None
         except (OSError, ValueError, KeyError) as exc:
-            raise UsageError(f"no session folder can be found at {ref!r}: {exc}",
+            raise SessionNotFound(f"no session folder can be found at {ref!r}: {exc}",
                              hint="give a session's uid prefix (GET /api/sessions lists them)") from None
 
     def session(self, ref: str, validate: bool = False) -> dict:

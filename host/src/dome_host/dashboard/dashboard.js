@@ -1,4 +1,6 @@
 // The technician's live view: state pushed by the daemon over /ws/state.
+// With a token the browser holds the daemon's HttpOnly session cookie (see login.html); same-origin
+// fetches and the WebSocket carry it, so nothing here handles the token.
 "use strict";
 
 const $ = (id) => document.getElementById(id);
@@ -97,9 +99,12 @@ function connect() {
   const ws = new WebSocket(`${location.protocol === "https:" ? "wss" : "ws"}://${location.host}/ws/state`);
   ws.onopen = () => { $("link").textContent = "live"; $("link").className = "badge on"; };
   ws.onmessage = (ev) => render(JSON.parse(ev.data));
-  ws.onclose = () => {
+  ws.onclose = async () => {
     $("link").textContent = "offline";
     $("link").className = "badge off";
+    // a session cookie that ran out: back to the login page, which asks for the token again
+    const r = await fetch("/api/state").catch(() => null);
+    if (r && r.status === 401) { location.replace("/"); return; }
     setTimeout(connect, 1000);
   };
 }
