@@ -11,7 +11,7 @@ import numpy as np
 import pytest
 
 from dome_host.cli import main
-from dome_host.commands.fiber import measure_with
+from dome_host.session.fiber_site import measure_with
 from dome_host.errors import EXIT_SAFETY, SafetyShutdown
 from dome_sim.rigs import provide
 

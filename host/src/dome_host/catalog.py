@@ -20,6 +20,7 @@ import sqlite3
 from pathlib import Path
 
 from dome_host.errors import EXIT_DATA, DomeError, StoreError, UsageError
+from dome_host.pseudonym import validate_pseudonym
 
 CATALOG = "catalog.sqlite"
 DEFAULT_VALID_HOURS = 24.0
@@ -64,10 +65,8 @@ def _now() -> _dt.datetime:
 
 
 def check_pseudonym(subject_id: str) -> str:
-    if not subject_id or not subject_id.isalnum() or not subject_id.isascii():
-        raise UsageError(f"subject id {subject_id!r} must be a pseudonymous alphanumeric code",
-                         hint="use the study's pseudonym (e.g. S0042), never a name")
-    return subject_id
+    """The lab's pseudonym rule (:func:`dome_host.pseudonym.validate_pseudonym`)."""
+    return validate_pseudonym(subject_id)
 
 
 class Catalog:
@@ -101,10 +100,14 @@ class Catalog:
                     age_years: int | None = None) -> dict:
         """Register a pseudonymous subject (idempotent: an existing one is returned as is)."""
         check_pseudonym(subject_id)
+        self._insert_subject(subject_id, skin_type, gender, age_years)
+        return self.subject(subject_id)
+
+    def _insert_subject(self, subject_id: str, skin_type: str | None = None, gender: str | None = None,
+                        age_years: int | None = None) -> None:
         with self._db() as db:
             db.execute("INSERT OR IGNORE INTO subjects VALUES (?, ?, ?, ?, ?)",
                        (subject_id, _now().isoformat(), skin_type, gender, age_years))
-        return self.subject(subject_id)
 
     def subject(self, subject_id: str) -> dict | None:
         with self._db() as db:
@@ -169,7 +172,9 @@ class Catalog:
         """Index a session from its manifest (``path`` is its folder)."""
         calib = manifest.get("calibration") or {}
         override = calib.get("override")
-        self.add_subject(manifest["subject"])
+        # A session already on disk is indexed as it is (a calibration target's capture is not a
+        # subject's pseudonym); new captures are checked by validate_pseudonym before they start.
+        self._insert_subject(manifest["subject"])
         capture = manifest.get("capture") or {}
         with self._db() as db:
             db.execute("INSERT OR REPLACE INTO sessions VALUES (?, ?, ?, ?, ?, ?, ?, ?, ?, ?)",

@@ -1,7 +1,9 @@
 """The ``dome`` command: noun, then verb.
 
-Exit codes (a promised interface): 0 ok, 2 usage, 10 and above hardware or
-safety faults (see :mod:`dome_host.errors`).  Each noun lives in its own
+Exit codes (a promised interface): 0 ok, 2 usage, 3 bad data or a check that
+says no (doctor's NO-GO, a missing calibration), 10 and above hardware or
+safety faults (see :mod:`dome_host.errors`).  Global options (``--json``,
+``--store``) go before or after the noun (:mod:`dome_host.commands.options`).  Each noun lives in its own
 module under :mod:`dome_host.commands` and registers its verbs; packages that
 runtime code must not import (the simulators) add nouns through the
 ``dome.commands`` entry-point group.
@@ -16,7 +18,8 @@ import os
 import sys
 from importlib.metadata import entry_points
 
-from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError
+from dome_host.commands.options import add_global_options, finish
+from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError, Verdict
 from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
@@ -28,14 +31,13 @@ def build_parser() -> argparse.ArgumentParser:
         prog="dome",
         description="facedome: face reflectance capture and modelling.",
     )
-    parser.add_argument("--json", action="store_true",
-                        help="machine-readable output (one JSON object on the last line)")
     nouns = parser.add_subparsers(dest="noun", metavar="NOUN")
     nouns.required = True
     for noun in BUILTIN_NOUNS:
         importlib.import_module(f"dome_host.commands.{noun}").register(nouns)
     for ep in sorted(entry_points(group="dome.commands"), key=lambda e: e.name):
         ep.load()(nouns)
+    add_global_options(parser, top=True)
     return parser
 
 
@@ -55,13 +57,16 @@ def main(argv: list[str] | None = None) -> int:
     except SystemExit as exc:  # argparse exits 2 on usage errors, 0 on --help
         return int(exc.code or 0)
     try:
+        finish(args, " ".join(x for x in (args.noun, getattr(args, "verb", None)) if x))
         result = args.handler(args)
     except DomeError as err:
         print(f"dome: {err.message}", file=sys.stderr)
         if err.hint:
             print(f"  what to do: {err.hint}", file=sys.stderr)
         if args.json:
-            print(json.dumps({"ok": False, "error": err.message, "code": err.code}))
+            document = err.document if isinstance(err, Verdict) else {}
+            print(json.dumps({**document, "ok": False, "error": err.message, "code": err.code},
+                             default=float))
         return err.code
     except ProcessingError as err:
         print(f"dome: {err}", file=sys.stderr)

@@ -48,3 +48,16 @@ class SafetyShutdown(DomeError):
 
 class StoreError(DomeError):
     code = EXIT_STORE
+
+
+class Verdict(DomeError):
+    """A check that ran to its end and says no (doctor's NO-GO, a missing calibration).
+
+    Its ``document`` is the command's full result, printed as the ``--json``
+    line with ``ok`` false, so a script reads the reasons and the exit code
+    tells it the answer is no.
+    """
+
+    def __init__(self, message: str, document: dict, hint: str = "", code: int = EXIT_DATA):
+        super().__init__(message, hint, code)
+        self.document = document

@@ -58,8 +58,11 @@ def start_controller(workdir: Path, extra_args: tuple[str, ...] = (), timeout_s:
     for stale in (link, trace):
         if stale.is_symlink() or stale.exists():
             stale.unlink()
+    # Its own session and process group: a Ctrl-C at the terminal reaches the host, which aborts
+    # the capture cleanly and then stops the controller; it never kills the controller first.
     proc = subprocess.Popen([str(binary), "--link", str(link), "--trace", str(trace), *extra_args],
-                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+                            stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
+                            start_new_session=True)
     deadline = time.monotonic() + timeout_s
     pty_path = None
     while time.monotonic() < deadline and pty_path is None:

@@ -25,6 +25,7 @@ from pathlib import Path
 
 import numpy as np
 
+from dome_host.errors import UsageError
 from dome_host.mcu.sensor_head import McuSensorHead
 from dome_sim.dome import SimulatedDome
 from dome_sim.interlocks import SimInterlocks
@@ -100,8 +101,16 @@ def _rig(options: dict):
                     int(options.get("size_px", 160)), int(options.get("seed", 7)))
 
 
+OPTIONS = frozenset({"n_leds", "n_cameras", "size_px", "seed", "scene", "noise", "faults", "workdir", "paper",
+                     "fiber_seed", "fiber_photons", "fiber_time_scale", "fiber_leak_at_capture"})
+
+
 @contextlib.contextmanager
 def provide(options: dict):
+    unknown = sorted(set(options) - OPTIONS)
+    if unknown:
+        raise UsageError(f"the sim rig has no option {', '.join(map(repr, unknown))}; nothing was started",
+                         hint=f"its options are {', '.join(sorted(OPTIONS))}")
     rig = _rig(options)
     scene = SCENES[options.get("scene", "sphere")]()
     with contextlib.ExitStack() as stack:

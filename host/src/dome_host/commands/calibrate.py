@@ -7,8 +7,8 @@ whether capture may use the set in force (ok, stale or missing).
 
 The rig comes from a provider in the ``dome.calibration_rigs`` entry-point group
 (``--sim`` is the provider named ``sim``) or from ``--rig module:factory``;
-provider options are given as ``--rig-option key=value`` (values are JSON,
-else strings).  The host never imports the simulators.
+provider options are given as ``--rig-opt key=value`` (values are JSON,
+else strings), the spelling of every noun.  The host never imports the simulators.
 """
 
 from __future__ import annotations
@@ -16,7 +16,9 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from dome_host.errors import DomeError, UsageError
+from dome_host.commands.options import add_store_argument, existing_store, writable_folder
+from dome_host.errors import DomeError, UsageError, Verdict
+from dome_host.rigs.providers import parse_options
 
 VERBS = {"daily": None, "lights": {"lights"}, "cameras": {"radiometry", "geometry", "colour"},
          "fiber": {"fiber"}}
@@ -32,36 +34,19 @@ def register(nouns) -> None:
              "fiber": "fiber sensor dark frames, flat reference, phantoms"}
     for verb, text in helps.items():
         sub = verbs.add_parser(verb, help=text)
-        _store_arg(sub)
+        add_store_argument(sub)
         sub.add_argument("--sim", action="store_true", help="use the rig provider 'sim' (group dome.calibration_rigs)")
         sub.add_argument("--rig", help="rig provider: an entry-point name of group dome.calibration_rigs, or module:factory")
-        sub.add_argument("--rig-option", action="append", default=[], metavar="KEY=VALUE",
+        sub.add_argument("--rig-opt", action="append", default=[], metavar="KEY=VALUE",
                          help="option passed to the rig provider (repeatable)")
         sub.set_defaults(handler=_run)
     rep = verbs.add_parser("report", help="write the QC page (HTML) of the set in force")
-    _store_arg(rep)
+    add_store_argument(rep)
     rep.add_argument("--out", help="output file (default: <store>/calibration/report-<set>.html)")
     rep.set_defaults(handler=_report)
     st = verbs.add_parser("status", help="ok / stale / missing, with reasons")
-    _store_arg(st)
+    add_store_argument(st)
     st.set_defaults(handler=_status)
-
-
-def _store_arg(p) -> None:
-    p.add_argument("--store", default="store", help="the store folder (default: ./store)")
-
-
-def _options(pairs: list[str]) -> dict:
-    out = {}
-    for pair in pairs:
-        if "=" not in pair:
-            raise UsageError(f"--rig-option {pair!r} is not KEY=VALUE")
-        k, v = pair.split("=", 1)
-        try:
-            out[k] = json.loads(v)
-        except json.JSONDecodeError:
-            out[k] = v
-    return out
 
 
 def _rig(args):
@@ -71,7 +56,7 @@ def _rig(args):
         raise UsageError("say which rig to calibrate: --sim, or --rig NAME|module:factory",
                          hint="the hardware rig provider is installed as an entry point of group dome.calibration_rigs")
     try:
-        return load_rig(name, **_options(args.rig_option))
+        return load_rig(name, **parse_options(args.rig_opt))
     except RigNotFound as exc:
         raise UsageError(str(exc), hint="the simulators package provides "
                          "'sim = \"dome_sim.targets.provider:sim_rig\"' in [project.entry-points.\"dome.calibration_rigs\"]")
@@ -83,6 +68,7 @@ def _run(args):
     from dome_calibration.daily import run_daily
     rig = _rig(args)
     store = Path(args.store)
+    writable_folder(store / "calibration", "nothing was calibrated; the set in force is unchanged")
     only = VERBS[args.verb]
     print(f"calibrating ({args.verb}) into {store / 'calibration'}", flush=True)
     try:
@@ -104,7 +90,7 @@ def _run(args):
 def _report(args):
     from dome_calibration.report import write_report
     try:
-        out = write_report(Path(args.store), Path(args.out) if args.out else None)
+        out = write_report(existing_store(args.store), Path(args.out) if args.out else None)
     except FileNotFoundError as exc:
         raise DomeError(str(exc), hint="run `dome calibrate daily` first")
     print(f"QC page written to {out}")
@@ -113,8 +99,12 @@ def _report(args):
 
 def _status(args):
     from dome_calibration.store import calibration_status
-    st = calibration_status(Path(args.store))
+    st = calibration_status(existing_store(args.store))
     print(f"calibration: {st.state}")
     for r in st.reasons:
         print(f"  {r}")
-    return {"ok": bool(st), **st.to_json()}
+    document = {"ok": bool(st), **st.to_json()}
+    if not st:
+        raise Verdict(f"calibration {st.state}: capture would refuse this store's calibration",
+                      document, hint="run `dome calibrate daily`")
+    return document

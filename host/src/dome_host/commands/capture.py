@@ -14,18 +14,12 @@ import signal
 import sys
 from pathlib import Path
 
+from dome_host.commands.options import add_store_argument
 from dome_host.store.capture_lock import read_lock
 from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
 from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.errors import HardwareError
-
-DEFAULT_STORE = os.environ.get("DOME_STORE", "store")
-
-
-def add_store_argument(parser) -> None:
-    parser.add_argument("--store", type=Path, default=Path(DEFAULT_STORE),
-                        help="the session store (default $DOME_STORE or ./store)")
-
+from dome_host.pseudonym import validate_pseudonym
 
 def _ints(text: str) -> tuple[int, ...]:
     return tuple(int(x) for x in text.split(",") if x.strip())
@@ -101,6 +95,7 @@ def run_job(args, request: CaptureRequest) -> dict:
 
 
 def capture_run(args) -> dict:
+    validate_pseudonym(args.subject)          # before any rig is opened or light lit
     request = CaptureRequest(subject=args.subject, exposures_us=args.exposures_us, order=args.order,
                              frame_period_us=args.frame_period_us, leds=args.leds,
                              operator=args.operator, max_repair_passes=args.max_repair_passes,

@@ -7,7 +7,7 @@ as ``Authorization: Bearer <token>``.
 
 from __future__ import annotations
 
-from dome_host.commands.capture import add_store_argument
+from dome_host.commands.options import add_store_argument
 from dome_host.rigs.providers import add_rig_arguments, parse_options, rig_spec
 
 

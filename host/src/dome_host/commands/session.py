@@ -12,7 +12,8 @@ import json
 from pathlib import Path
 
 from dome_host.catalog import Catalog
-from dome_host.commands.capture import add_store_argument, run_job
+from dome_host.commands.capture import run_job
+from dome_host.commands.options import add_store_argument, existing_store
 from dome_host.rigs.providers import add_rig_arguments
 from dome_host.session.job import CaptureRequest
 from dome_host.session.resume import missing_frames
@@ -44,13 +45,13 @@ def register(nouns) -> None:
 
 
 def _find(args) -> dict:
-    catalog = Catalog(args.store)
+    catalog = Catalog(existing_store(args.store))
     catalog.sync()
     return catalog.find_session(args.session)
 
 
 def session_list(args) -> dict:
-    catalog = Catalog(args.store)
+    catalog = Catalog(existing_store(args.store))
     catalog.sync()
     rows = catalog.sessions(subject=args.subject, status=args.status)
     for r in rows:

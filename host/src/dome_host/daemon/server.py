@@ -54,6 +54,23 @@ def free_port(host: str = DEFAULT_HOST) -> int:
         return s.getsockname()[1]
 
 
+def bind_socket(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port``; UsageError naming the port when it is taken."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host, port))
+        sock.listen(2048)
+    except OSError as exc:
+        sock.close()
+        raise UsageError(f"cannot listen on {host}:{port}: {exc.strerror or exc}; the daemon did not start",
+                         hint="choose another --port, or stop the program that holds it "
+                              "('dome capture abort' finds a daemon of this store)") from exc
+    sock.set_inheritable(True)
+    return sock
+
+
 def build(store, host: str, port: int, token: str | None, rig_spec: str | None,
           rig_options: dict | None = None):
     token = resolve_token(host, token)
@@ -66,15 +83,13 @@ def serve(store, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, token: str 
           rig_spec: str | None = None, rig_options: dict | None = None) -> dict:
     """Serve until interrupted (SIGINT/SIGTERM); a running capture is aborted first."""
     service, app = build(store, host, port, token, rig_spec, rig_options)
+    sock = bind_socket(host, port)          # bound before "serving" is said
     print(f"dome daemon: serving {service.url} (store {service.store}, rig {rig_spec or 'none'})",
           flush=True)
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="off")
     server = uvicorn.Server(config)
-    try:
-        server.run()
-    except OSError as exc:
-        raise HardwareError(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
-                            hint="choose another --port, or stop the daemon that holds it") from exc
+    with sock:
+        server.run(sockets=[sock])
     if service.busy:
         service.abort()
         service.wait(10.0)

@@ -20,7 +20,7 @@ from dome_calibration.fiber_head import calibrate_head
 from dome_calibration.lights import fit_lights
 from dome_calibration.store import write_calibration
 from dome_calibration.targets import PlanarTarget
-from dome_host.commands.fiber import FIBER_CALIBRATION_FILE, measure_with
+from dome_host.session.fiber_site import FIBER_CALIBRATION_FILE, measure_with
 from dome_host.errors import CameraError
 from dome_host.session.capture import run_capture
 from dome_host.session.manifest import session_manifest
