@@ -6,11 +6,11 @@ import pytest
 
 from dome_host.cli import main
 
-RIG = ["--rig", "dome_sim.targets.provider:sim_rig", "--rig-option", "n_leds=6"]
+RIG = ["--rig", "dome_sim.targets.provider:sim_rig", "--rig-opt", "n_leds=6"]
 
 
 def test_status_without_a_set_is_missing(tmp_path, capsys):
-    assert main(["--json", "calibrate", "status", "--store", str(tmp_path)]) == 0
+    assert main(["--json", "calibrate", "status", "--store", str(tmp_path)]) == 3   # missing is not ok
     out = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert out["state"] == "missing" and not out["ok"]
 
@@ -37,5 +37,5 @@ def test_daily_then_fiber_then_report(tmp_path, capsys):
     page = json.loads(capsys.readouterr().out.strip().splitlines()[-1])["report"]
     text = open(page).read()
     assert text.count("data:image/png;base64,") == 3 and "Drift over days" in text
-    assert main(["calibrate", "cameras", "--store", store, *RIG, "--rig-option", 'missing_cameras=["cam02"]']) == 3
+    assert main(["calibrate", "cameras", "--store", store, *RIG, "--rig-opt", 'missing_cameras=["cam02"]']) == 3
     assert "cam02" in capsys.readouterr().err

@@ -92,7 +92,7 @@ def test_doctor_reports_go_no_go_check_by_check(tmp_path, capsys):
     assert checks["controller"]["ok"] and checks["dictionary"]["ok"] and checks["clock"]["ok"]
     assert checks["camera cam00"]["ok"] and checks["disk"]["ok"]
     assert not checks["calibration"]["ok"] and "calibrate" in checks["calibration"]["hint"]
-    assert code == 0 and doc["go"] is False
+    assert code == EXIT_DATA and doc["go"] is False      # NO-GO on the calibration alone: exit 3
 
 
 def test_doctor_without_a_rig_says_what_to_give(tmp_path, capsys):

@@ -12,6 +12,7 @@ runtime code must not import (the simulators) add nouns through the
 from __future__ import annotations
 
 import argparse
+import errno
 import importlib
 import json
 import os
@@ -19,7 +20,7 @@ import sys
 from importlib.metadata import entry_points
 
 from dome_host.commands.options import add_global_options, finish
-from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError, Verdict
+from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError, StoreError, Verdict
 from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
@@ -50,6 +51,20 @@ def _save_traceback() -> str:
     return path
 
 
+def _os_error(exc: OSError) -> DomeError:
+    """A file-system failure as the operator reads it: the disk full or unwritable is 14, else 3."""
+    where = f" ({exc.filename})" if exc.filename else ""
+    kept = "whatever was stored before is kept and nothing was overwritten"
+    if exc.errno in (errno.ENOSPC, errno.EDQUOT, errno.EFBIG):
+        return StoreError(f"the disk is full{where}: {exc.strerror}; {kept}",
+                          hint="free disk space (or point --store at a larger disk), then run it again")
+    if exc.errno in (errno.EACCES, errno.EPERM, errno.EROFS):
+        return StoreError(f"cannot write{where}: {exc.strerror}; {kept}",
+                          hint="check the folder's permissions and that its disk is mounted read-write")
+    return DomeError(f"a file cannot be used{where}: {exc.strerror or exc}; {kept}",
+                     hint="check the path: a folder where a file is expected, or the reverse, or a damaged file")
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     try:
@@ -74,6 +89,13 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             print(json.dumps({"ok": False, "error": str(err), "code": EXIT_DATA}))
         return EXIT_DATA
+    except OSError as exc:        # the disk or the file system said no: say which file, and what is kept
+        err = _os_error(exc)
+        print(f"dome: {err.message}", file=sys.stderr)
+        print(f"  what to do: {err.hint}", file=sys.stderr)
+        if args.json:
+            print(json.dumps({"ok": False, "error": err.message, "code": err.code}))
+        return err.code
     except KeyboardInterrupt:
         print("dome: interrupted; what was already stored is kept", file=sys.stderr)
         return 130

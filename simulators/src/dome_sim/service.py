@@ -88,6 +88,11 @@ def _state(run_dir: Path) -> dict | None:
 
 def _alive(pid: int) -> bool:
     try:
+        if os.waitpid(pid, os.WNOHANG)[0] == pid:     # our own child that has exited (reaped now)
+            return False
+    except ChildProcessError:
+        pass                                          # another process's child: ask the kernel
+    try:
         os.kill(pid, 0)
         return True
     except ProcessLookupError:
