@@ -8,12 +8,14 @@ the frames a session misses, on the rig a provider gives.
 
 from __future__ import annotations
 
+import contextlib
 import json
 from pathlib import Path
 
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import run_job
 from dome_host.commands.options import add_store_argument, existing_store
+from dome_host.errors import DomeError
 from dome_host.rigs.providers import add_rig_arguments
 from dome_host.session.job import CaptureRequest
 from dome_host.session.resume import missing_frames
@@ -50,6 +52,18 @@ def _find(args) -> dict:
     return catalog.find_session(args.session)
 
 
+@contextlib.contextmanager
+def _reading(folder, kept: str):
+    """A damaged ``session.json`` or ledger line as a sentence (exit 3) instead of a traceback."""
+    try:
+        yield
+    except ValueError as exc:
+        raise DomeError(f"the session {folder} has a damaged line in events.jsonl or session.json "
+                        f"({exc}); {kept}",
+                        hint=f"'dome session validate {folder}' counts the bad ledger lines; "
+                             "keep a copy of the folder and report it") from exc
+
+
 def session_list(args) -> dict:
     catalog = Catalog(existing_store(args.store))
     catalog.sync()
@@ -65,8 +79,9 @@ def session_list(args) -> dict:
 
 def session_show(args) -> dict:
     row = _find(args)
-    manifest = json.loads((Path(row["folder"]) / "session.json").read_text())
-    missing = len(missing_frames(Path(row["folder"])))
+    with _reading(row["folder"], "the session is unchanged"):
+        manifest = json.loads((Path(row["folder"]) / "session.json").read_text())
+        missing = len(missing_frames(Path(row["folder"])))
     calib = manifest.get("calibration") or {}
     print(f"session {manifest['uid']}  subject {manifest['subject']}  {manifest['time']}")
     print(f"  status {manifest['status']}, {missing} frames missing; folder {row['folder']}")
@@ -100,4 +115,6 @@ def session_validate(args) -> dict:
 
 def session_resume(args) -> dict:
     row = _find(args)
+    with _reading(row["folder"], "nothing was re-shot and the session is unchanged"):
+        missing_frames(Path(row["folder"]))           # the ledger is read whole before any light
     return run_job(args, CaptureRequest(resume=row["folder"], max_repair_passes=args.max_repair_passes))
