@@ -175,6 +175,7 @@ class Docs:
 def test_every_command_example_of_the_readme_and_the_operator_guide_runs(tmp_path, capsys, monkeypatch):
     from dome_sim.controller import start_controller
     docs = Docs(tmp_path, capsys)
+    docs.store.mkdir()                    # the lab's /data/dome exists before the first doctor
     monkeypatch.setenv("DOME_STORE", str(docs.store))
     monkeypatch.chdir(tmp_path)
     ctl = start_controller(tmp_path / "controller")

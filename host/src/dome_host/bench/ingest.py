@@ -113,7 +113,7 @@ def session_timing(args) -> dict:
     with tempfile.TemporaryDirectory(dir=args.shm) as tmp:
         Catalog(tmp).add_calibration("bench", dt.datetime.now(dt.timezone.utc).isoformat(), 24.0, "calibration/x")
         with open_rig(rig_spec(args) or "sim", options) as handle:
-            job = CaptureJob(Path(tmp), CaptureRequest(subject="BENCH", frame_period_us=args.frame_period_us))
+            job = CaptureJob(Path(tmp), CaptureRequest(subject="B0001", frame_period_us=args.frame_period_us))
             summary = job.run(handle)
     slots = summary["frames_total"] // len(handle.cameras)
     bound_s = slots * args.frame_period_us / 1e6
