@@ -51,23 +51,27 @@ def resolve_token(host: str, token: str | None) -> str | None:
     return token
 
 
-def listen(host: str, port: int) -> socket.socket:
-    """A socket bound to ``host``:``port`` (0: any free port); HardwareError if it is taken."""
-    sock = socket.socket(socket.AF_INET6 if ":" in host else socket.AF_INET)
-    sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
-    try:
-        sock.bind((host.strip("[]"), port))
-    except OSError as exc:
-        sock.close()
-        raise HardwareError(f"cannot listen on {host}:{port}: {exc.strerror or exc}",
-                            hint="choose another --port, or stop the daemon that holds it") from exc
-    return sock
-
-
 def free_port(host: str = DEFAULT_HOST) -> int:
     with socket.socket() as s:
         s.bind((host, 0))
         return s.getsockname()[1]
+
+
+def bind_socket(host: str, port: int) -> socket.socket:
+    """A listening socket on ``host:port``; UsageError naming the port when it is taken."""
+    family = socket.AF_INET6 if ":" in host else socket.AF_INET
+    sock = socket.socket(family, socket.SOCK_STREAM)
+    try:
+        sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.bind((host.strip("[]"), port))
+        sock.listen(2048)
+    except OSError as exc:
+        sock.close()
+        raise UsageError(f"cannot listen on {host}:{port}: {exc.strerror or exc}; the daemon did not start",
+                         hint="choose another --port, or stop the program that holds it "
+                              "('dome capture abort' finds a daemon of this store)") from exc
+    sock.set_inheritable(True)
+    return sock
 
 
 def build(store, host: str, port: int, token: str | None, rig_spec: str | None,
@@ -82,15 +86,13 @@ def serve(store, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, token: str 
           rig_spec: str | None = None, rig_options: dict | None = None) -> dict:
     """Serve until interrupted (SIGINT/SIGTERM); a running capture is aborted first."""
     service, app = build(store, host, port, token, rig_spec, rig_options)
-    sock = listen(host, port)
+    sock = bind_socket(host, port)          # bound before "serving" is said
     print(f"dome daemon: serving {service.url} (store {service.store}, rig {rig_spec or 'none'})",
           flush=True)
     config = uvicorn.Config(app, host=host, port=port, log_level="warning", lifespan="off")
     server = uvicorn.Server(config)
-    try:
+    with sock:
         server.run(sockets=[sock])
-    finally:
-        sock.close()
     if service.busy:
         service.abort()
         service.wait(10.0)
@@ -103,7 +105,7 @@ class BackgroundServer:
     def __init__(self, store, rig_spec: str | None, rig_options: dict | None = None,
                  host: str = DEFAULT_HOST, port: int | None = None, token: str | None = None):
         # bound here and handed to uvicorn, so a port of 0 is this server's own from the start
-        self._socket = listen(host, port or 0)
+        self._socket = bind_socket(host, port or 0)
         port = self._socket.getsockname()[1]
         self.service, app = build(store, host, port, token, rig_spec, rig_options)
         self.url = self.service.url
