@@ -12,6 +12,7 @@ import pytest
 from starlette.testclient import TestClient
 from starlette.websockets import WebSocketDisconnect
 
+from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
 from dome_host.daemon.app import create_app
 from dome_host.daemon.server import BackgroundServer, is_loopback, resolve_token
@@ -121,4 +122,4 @@ def test_abort_stops_the_capture_and_keeps_its_frames(tmp_path):
     assert "aborted" in state["last_error"]["error"] and state["last_error"]["code"] == 13
     assert 10 <= state["capture"]["frames_done"] < state["capture"]["frames_total"]
     [session] = list(tmp_path.glob("sub-S0004/ses-*"))
-    assert json.loads((session / "session.json").read_text())["status"] == "incomplete"
+    assert session_state(session).status == "incomplete"

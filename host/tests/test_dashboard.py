@@ -15,6 +15,7 @@ from pathlib import Path
 
 import pytest
 
+from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
 from dome_host.daemon.server import BackgroundServer
 
@@ -68,6 +69,5 @@ def test_the_page_shows_live_progress_and_its_abort_button_stops_the_capture(tmp
         state = daemon.service.state()
     assert state["capture"]["frames_done"] < state["capture"]["frames_total"]
     [session] = list(tmp_path.glob("sub-S0005/ses-*"))
-    manifest = json.loads((session / "session.json").read_text())
-    assert manifest["status"] == "incomplete"
+    assert session_state(session).status == "incomplete"          # the stop document's
     assert any(json.loads(line).get("status") == "fault" for line in (session / "events.jsonl").open())

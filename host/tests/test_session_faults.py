@@ -23,6 +23,7 @@ from types import SimpleNamespace
 import httpx
 import pytest
 
+from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
 from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.daemon.server import free_port
@@ -140,7 +141,8 @@ def test_a_full_disk_stops_cleanly_and_the_session_resumes(tmp_path, monkeypatch
         session = only_session(tmp_path)
         report = validate_session(session)
         assert (report["stored"], report["corrupt"], report["duplicated"], report["bad_ledger_lines"]) == (20, 0, 0, 0)
-        assert json.loads((session / "session.json").read_text())["status"] == "incomplete"
+        assert session_state(session).status == "incomplete"           # the stop document's
+        assert json.loads((session / "session.json").read_text())["status"] == "capturing"   # written once
         monkeypatch.setattr(SessionWriter, "_write_chunk", real_write)
         _, summary = run_job(tmp_path, handle, resume=str(session))
     assert summary["status"] == "complete"

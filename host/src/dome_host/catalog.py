@@ -1,7 +1,8 @@
 """The store's catalog: pseudonymous subjects, sessions and calibrations in one SQLite file.
 
 ``<store>/catalog.sqlite`` is an index over the store's folders, never the
-only copy of anything: every row can be rebuilt from ``session.json`` and the
+only copy of anything: every row can be rebuilt from each session's documents
+(manifest and last stop document, :func:`dome_formats.ledger.session_state`) and the
 calibration folders (:meth:`Catalog.sync`).  Subjects are known by a
 pseudonymous code only; the schema has no column a name could go in.
 
@@ -19,6 +20,8 @@ import json
 import sqlite3
 from pathlib import Path
 
+from dome_formats.ledger import SessionFormatError, read_manifest, session_state
+from dome_formats.session import MANIFEST_FILE, SESSION_GLOB
 from dome_host.errors import EXIT_DATA, DomeError, StoreError, UsageError
 
 CATALOG = "catalog.sqlite"
@@ -199,9 +202,8 @@ class Catalog:
     def find_session(self, ref: str) -> dict:
         """A session by uid, uid prefix, or folder path; UsageError if none or several match."""
         candidate = Path(ref)
-        if (candidate / "session.json").exists():
-            manifest = json.loads((candidate / "session.json").read_text())
-            ref = manifest["uid"]
+        if (candidate / MANIFEST_FILE).exists():
+            ref = read_manifest(candidate)["uid"]
         matches = [s for s in self.sessions() if s["uid"].startswith(ref)]
         if len(matches) != 1:
             found = "no session" if not matches else f"{len(matches)} sessions"
@@ -223,11 +225,10 @@ class Catalog:
                                      meta.get("valid_hours", DEFAULT_VALID_HOURS),
                                      str(qc.parent.relative_to(self.store)))
                 n_cal += 1
-        for doc in sorted(self.store.glob("sub-*/ses-*/session.json")):
+        for doc in sorted(self.store.glob(f"{SESSION_GLOB}/{MANIFEST_FILE}")):
             try:
-                manifest = json.loads(doc.read_text())
-                self.add_session(manifest, doc.parent)
+                self.add_session(session_state(doc.parent).view(), doc.parent)
                 n_ses += 1
-            except (ValueError, KeyError):
+            except (SessionFormatError, KeyError):
                 continue        # a half-made folder; `dome session validate` names it
         return {"calibrations": n_cal, "sessions": n_ses}

@@ -11,6 +11,8 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from dome_formats.ledger import session_state
+from dome_formats.session import MANIFEST_FILE
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import add_store_argument, run_job
 from dome_host.rigs.providers import add_rig_arguments
@@ -64,7 +66,7 @@ def session_list(args) -> dict:
 
 def session_show(args) -> dict:
     row = _find(args)
-    manifest = json.loads((Path(row["folder"]) / "session.json").read_text())
+    manifest = session_state(Path(row["folder"])).view()
     missing = len(missing_frames(Path(row["folder"])))
     calib = manifest.get("calibration") or {}
     print(f"session {manifest['uid']}  subject {manifest['subject']}  {manifest['time']}")
@@ -79,7 +81,7 @@ def session_show(args) -> dict:
 
 def session_validate(args) -> dict:
     candidate = Path(args.session)
-    folder = candidate if (candidate / "session.json").exists() else Path(_find(args)["folder"])
+    folder = candidate if (candidate / MANIFEST_FILE).exists() else Path(_find(args)["folder"])
     report = validate_session(folder)
     print(f"{folder}: {report['stored']}/{report['expected']} frames stored; {report['missing']} missing, "
           f"{report['duplicated']} duplicated, {report['corrupt']} corrupt, "

@@ -13,18 +13,19 @@ from __future__ import annotations
 
 import contextlib
 import copy
-import json
 import os
 import threading
 import time
 from dataclasses import dataclass
 from pathlib import Path
 
+from dome_formats.ledger import read_manifest
+from dome_formats.session import LineStatus
 from dome_host.catalog import Catalog, check_pseudonym
 from dome_host.session.interlock_guard import InterlockGuard, require_safe
 from dome_host.store.capture_lock import CaptureLock
 from dome_host.rigs.providers import led_channels
-from dome_host.daemon.thumbnails import thumbnail
+from dome_host.session.thumbnails import thumbnail
 from dome_host.errors import DomeError, SafetyShutdown
 from dome_host.protocol.dictionary import COMMANDS
 from dome_host.session.capture import CaptureAborted, run_capture
@@ -172,9 +173,8 @@ class CaptureJob:
             found = prepare_controller(handle.link)
             self._controller_notes(found)
             writer = SessionWriter.reopen(Path(req.resume))
-            writer.record({"status": "resumed", "host_time": time.time(), "missing": len(only),
-                           "torn_ledger_bytes": torn, "controller": found,
-                           "reset_cause": handle.identity.reset_cause})
+            writer.start_run(resumed=True, missing=len(only), torn_ledger_bytes=torn, controller=found,
+                             reset_cause=handle.identity.reset_cause)
             self.catalog.add_session(manifest, writer.path)
             plan = plan_from_manifest(manifest)
             self._period_s = plan.frame_period_us / 1e6
@@ -198,7 +198,7 @@ class CaptureJob:
         write_truth = getattr(handle, "write_truth", None)
         if write_truth is not None:
             write_truth(writer.path / "truth")
-        manifest = json.loads((writer.path / "session.json").read_text())
+        manifest = read_manifest(writer.path)
         self.catalog.add_session(manifest, writer.path)
         return writer, plan, None, manifest
 
@@ -255,9 +255,9 @@ class CaptureJob:
                    "wall_s": round(result.wall_s, 3) if result else None}
         with contextlib.suppress(DomeError, OSError):
             if fault is not None:
-                writer.record({"status": "fault", "host_time": time.time(), "text": fault.message,
+                writer.record({"status": LineStatus.FAULT.value, "host_time": time.time(), "text": fault.message,
                                "hint": fault.hint, "code": fault.code})
         with contextlib.suppress(DomeError, OSError):
-            writer.close(status=status, capture=capture)
+            writer.close(status=status, capture=capture, reason=fault.message if fault is not None else "")
         with contextlib.suppress(Exception):
             self.catalog.update_session(uid, status, capture["frames"], capture["missing"])

@@ -14,23 +14,22 @@ not cleared, and the resume stops with the controller's own reason.
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from dome_formats.ledger import SessionFormatError, read_ledger, read_manifest
 from dome_host.errors import CameraError, HardwareError, ProtocolMismatch, UsageError
 from dome_host.mcu.link import shutdown_text
+from dome_host.protocol.states import ControllerState
 from dome_host.session.plan import CapturePlan
-from dome_host.store.session_store import MANIFEST, read_ledger, repair_ledger_tail
-
-STATE_RUNNING, STATE_SHUTDOWN = 1, 2
+from dome_host.store.session_store import repair_ledger_tail
 
 
 def load_manifest(session: Path) -> dict:
     try:
-        return json.loads((Path(session) / MANIFEST).read_text())
-    except (OSError, ValueError) as exc:
-        raise UsageError(f"{session} is not a session folder ({MANIFEST}: {exc})",
-                         hint="give a folder sub-<id>/ses-<time> of the store (dome session list)") from exc
+        return read_manifest(session)
+    except SessionFormatError as exc:
+        raise UsageError(str(exc), hint="give a folder sub-<id>/ses-<time> of the store "
+                                        "(dome session list)") from exc
 
 
 def plan_from_manifest(manifest: dict) -> CapturePlan:
@@ -42,7 +41,8 @@ def plan_from_manifest(manifest: dict) -> CapturePlan:
 
 
 def stored_frames(session: Path) -> set:
-    return {(e["camera"], e["step"]) for e in read_ledger(session) if e.get("status") == "ok"}
+    """The (camera, step) pairs the ledger marks stored (a torn last line: see dome_formats.ledger)."""
+    return read_ledger(session).stored()
 
 
 def missing_frames(session: Path) -> set:
@@ -87,11 +87,11 @@ def prepare_controller(link) -> dict:
         raise HardwareError(f"the controller link failed: {exc}; nothing was captured",
                             hint="check the controller's cable and power (dome doctor)") from exc
     found = {"state": status["state"], "cleared_shutdown": None, "aborted_plan": False}
-    if status["state"] == STATE_RUNNING:
+    if status["state"] == ControllerState.RUNNING:
         link.abort_plan()
         found["aborted_plan"] = True
         status = link.status()
-    if status["state"] == STATE_SHUTDOWN:
+    if status["state"] == ControllerState.SHUTDOWN:
         found["cleared_shutdown"] = shutdown_text(status["shutdown_reason"])
         link.clear_shutdown()        # raises SafetyShutdown if the cause is still there
     return found

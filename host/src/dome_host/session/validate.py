@@ -11,7 +11,10 @@ holds the folder to it:
   LED and exposure disagree with the manifest's step;
 * **unrecorded chunks**: chunk files with no ``ok`` line (a crash between
   pixels and ledger): harmless, a resume writes them again;
-* **bad ledger lines**: lines that do not parse (a crash mid-line).
+* **bad ledger lines**: whole lines that do not parse (damage);
+* **a torn last line** (a crash mid-write) is not part of the ledger
+  (:mod:`dome_formats.ledger`): its frame counts as missing, and its length
+  is reported (``torn_ledger_bytes``).
 """
 
 from __future__ import annotations
@@ -23,32 +26,15 @@ from pathlib import Path
 
 import numpy as np
 
+from dome_formats.ledger import SessionFormatError, session_state
+from dome_formats.session import LineStatus, RAW_DIR as RAW
 from dome_host.errors import DomeError, EXIT_DATA
-from dome_host.store.session_store import LEDGER, MANIFEST, RAW
 
 MAX_LISTED = 50
 
 
 class SessionInvalid(DomeError):
     code = EXIT_DATA
-
-
-def read_ledger_lines(session: Path) -> tuple[list[dict], list[int]]:
-    """(parsed lines, line numbers of lines that do not parse); tolerates a torn last line."""
-    events, bad = [], []
-    path = Path(session) / LEDGER
-    if not path.exists():
-        return events, bad
-    with open(path, "rb") as fh:
-        for number, raw in enumerate(fh, start=1):
-            text = raw.strip()
-            if not text:
-                continue
-            try:
-                events.append(json.loads(text))
-            except ValueError:
-                bad.append(number)
-    return events, bad
 
 
 def _chunk_file(session: Path, camera: str, step: int, ndim: int) -> Path:
@@ -74,10 +60,10 @@ def validate_session(session: Path) -> dict:
     """A report of the session's consistency; ``ok`` is True when nothing is wrong."""
     session = Path(session)
     try:
-        manifest = json.loads((session / MANIFEST).read_text())
-    except (OSError, ValueError) as exc:
-        raise SessionInvalid(f"{session} has no readable {MANIFEST}: {exc}",
-                             hint="give the path of a session folder (sub-<id>/ses-<time>)") from exc
+        state = session_state(session)
+    except SessionFormatError as exc:
+        raise SessionInvalid(str(exc), hint="give the path of a session folder (sub-<id>/ses-<time>)") from exc
+    manifest, ledger = state.manifest, state.ledger
     cameras = manifest.get("cameras", {})
     steps = {s["index"]: s for s in manifest.get("steps", [])}
     shapes = {}
@@ -87,11 +73,12 @@ def validate_session(session: Path) -> dict:
             shapes[name] = tuple(meta["shape"][1:])
         except (OSError, ValueError, KeyError):
             shapes[name] = None
-    events, bad_lines = read_ledger_lines(session)
-    ok_lines = [e for e in events if e.get("status") == "ok"]
+    bad_lines = ledger.bad_lines
+    ok_lines = [e for e in ledger.frame_events() if e["status"] == LineStatus.OK.value]
     counts = Counter((e.get("camera"), e.get("step")) for e in ok_lines)
+    recorded = ledger.stored()
     expected = {(name, index) for name in cameras for index in steps}
-    problems: list[str] = [f"ledger line {n} does not parse (a write cut short)" for n in bad_lines]
+    problems: list[str] = [f"ledger line {n} does not parse (the line is damaged)" for n in bad_lines]
     corrupt, foreign = [], []
     checked = set()
     for event in ok_lines:
@@ -117,8 +104,7 @@ def validate_session(session: Path) -> dict:
             problems.append(f"frame {pair[0]} step {pair[1]}: {why}")
     duplicated = sorted(p for p, n in counts.items() if n > 1)
     problems += [f"frame {c} step {s} has {counts[(c, s)]} ok lines" for c, s in duplicated]
-    missing = sorted(expected - set(counts))
-    recorded = set(counts)
+    missing = sorted(expected - recorded)
     unrecorded = 0
     for name, shape in shapes.items():
         if shape is None:
@@ -127,10 +113,11 @@ def validate_session(session: Path) -> dict:
         if root.is_dir():
             unrecorded += sum(1 for p in root.iterdir() if p.name.isdigit() and (name, int(p.name)) not in recorded)
     report = {
-        "session": str(session), "uid": manifest.get("uid"), "status": manifest.get("status"),
+        "session": str(session), "uid": manifest.get("uid"), "status": state.status,
         "expected": len(expected), "stored": len(recorded & expected),
         "missing": len(missing), "duplicated": len(duplicated), "corrupt": len(corrupt),
-        "foreign": len(foreign), "bad_ledger_lines": len(bad_lines), "unrecorded_chunks": unrecorded,
+        "foreign": len(foreign), "bad_ledger_lines": len(bad_lines), "torn_ledger_bytes": ledger.torn_bytes,
+        "unrecorded_chunks": unrecorded,
         "missing_frames": [list(p) for p in missing[:MAX_LISTED]],
         "problems": problems[:MAX_LISTED],
     }

@@ -1,17 +1,20 @@
 """Writing a capture session into the store, frame by frame, losing nothing.
 
-Layout (documented in ``docs/data-formats.md``)::
+The documents and their fields are declared in :mod:`dome_formats.session`
+(tables in ``docs/data-formats.md``)::
 
     <store>/sub-<id>/ses-<time>/
-        session.json     manifest: uid, subject, plan, cameras, calibration, versions
+        session.json     the manifest, written once: uid, subject, plan, cameras, calibration, versions
         raw.zarr/<cam>   uint16 frames of shape (n_steps, H, W[, C]), one chunk per frame,
                          uncompressed (writing must keep up with the cameras)
-        events.jsonl     one line per frame: camera, step, LED, exposure, ticks, status
+        events.jsonl     the ledger: a run start, one line per frame, notes, a run stop
 
 A session folder is created exclusively: an existing session is never
-overwritten.  Each frame is written to its own chunk and then recorded in the
-ledger, so a crash leaves at worst a chunk with no ledger line, which
-``dome session validate`` reports and a resumed capture re-shoots.
+overwritten, and its manifest is never rewritten: a run that ends appends a
+stop document with the session's state.  Each frame is written to its own
+chunk and then recorded in the ledger, so a crash leaves at worst a chunk with
+no ledger line, which ``dome session validate`` reports and a resumed capture
+re-shoots.
 """
 
 from __future__ import annotations
@@ -22,6 +25,7 @@ import errno
 import json
 import os
 import threading
+import time
 import uuid
 from dataclasses import asdict, is_dataclass
 from pathlib import Path
@@ -29,11 +33,10 @@ from pathlib import Path
 import numpy as np
 import zarr
 
+from dome_formats.ledger import read_ledger as read_ledger_of, read_manifest
+from dome_formats.session import (LEDGER_FILE as LEDGER, MANIFEST_FILE as MANIFEST, RAW_DIR as RAW,
+                                  SESSION_PREFIX, SUBJECT_PREFIX, LineStatus, SessionStatus)
 from dome_host.errors import StoreError
-
-MANIFEST = "session.json"
-LEDGER = "events.jsonl"
-RAW = "raw.zarr"
 
 
 def _jsonable(obj):
@@ -57,16 +60,6 @@ def write_json_new(path: Path, doc: dict) -> None:
     tmp = path.with_suffix(path.suffix + ".tmp")
     tmp.write_text(json.dumps(doc, indent=2, default=_jsonable))
     os.replace(tmp, path)
-
-
-def update_json(path: Path, changes: dict) -> dict:
-    """Merge ``changes`` into the JSON document at ``path`` atomically."""
-    doc = json.loads(Path(path).read_text())
-    doc.update(changes)
-    tmp = Path(path).with_suffix(".json.tmp")
-    tmp.write_text(json.dumps(doc, indent=2, default=_jsonable))
-    os.replace(tmp, path)
-    return doc
 
 
 class SessionWriter:
@@ -94,17 +87,16 @@ class SessionWriter:
                     name=name, shape=(n_steps, *shape), chunks=(1, *shape),
                     dtype="uint16", compressors=None, fill_value=0)
         self._lock = threading.Lock()
-        self._stored: set = set()
-        if existing:
-            self._stored = {(e["camera"], e["step"]) for e in read_ledger(self.path)
-                            if e.get("status") == "ok"}
+        self._stored: set = read_ledger_of(self.path).stored() if existing else set()
+        self.run: str | None = None
+        self._expected = len(cameras) * n_steps
         self._ledger_fd = os.open(self.path / LEDGER, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
 
     @classmethod
     def reopen(cls, path: Path) -> "SessionWriter":
         """Open an existing session to add the frames it still misses (see ``session.resume``)."""
         path = Path(path)
-        manifest = json.loads((path / MANIFEST).read_text())
+        manifest = read_manifest(path)
         shapes = {name: tuple(int(x) for x in zarr.open_array(str(path / RAW / name), mode="r").shape[1:])
                   for name in manifest.get("cameras", {})}
         repair_ledger_tail(path)
@@ -183,14 +175,34 @@ class SessionWriter:
         """A ledger line that carries no pixels (a missing frame, a fault, a repair pass)."""
         self._append(event)
 
-    def close(self, **manifest_changes) -> None:
-        if self._ledger_fd >= 0:
+    def start_run(self, resumed: bool = False, **facts) -> str:
+        """Append a run start document (``started``, or ``resumed``); returns the run's uid."""
+        self.run = str(uuid.uuid4())
+        status = LineStatus.RESUMED if resumed else LineStatus.STARTED
+        self._append({"status": status.value, "run": self.run, "host_time": time.time(), **facts})
+        return self.run
+
+    def close(self, status: str | None = None, capture: dict | None = None, reason: str = "") -> None:
+        """End the run: with ``status`` (complete or incomplete) append its stop document, then
+        flush and close the ledger.  The manifest is never rewritten.
+
+        ``capture`` holds the counts (``frames``, ``missing``, ``passes``, ``wall_s``); frames and
+        missing default to what this writer knows is stored.
+        """
+        if self._ledger_fd < 0:
+            return
+        try:
+            if status is not None:
+                counts = {"frames": self.frames_stored, "missing": self._expected - self.frames_stored,
+                          "passes": None, "wall_s": None, **(capture or {})}
+                self._append({"status": LineStatus.STOPPED.value, "run": self.run,
+                              "host_time": time.time(), "exit_status": SessionStatus(status).value,
+                              "reason": reason, "capture": counts})
+        finally:
             with contextlib.suppress(OSError):
                 os.fsync(self._ledger_fd)
             os.close(self._ledger_fd)
             self._ledger_fd = -1
-        if manifest_changes:
-            update_json(self.path / MANIFEST, manifest_changes)
 
 
 def new_session(store_root: Path, subject_id: str, manifest: dict,
@@ -200,7 +212,7 @@ def new_session(store_root: Path, subject_id: str, manifest: dict,
         raise StoreError(f"subject id {subject_id!r} must be a pseudonymous alphanumeric code",
                          hint="use the catalog's pseudonym, never a name")
     now = _dt.datetime.now(_dt.timezone.utc)
-    folder = Path(store_root) / f"sub-{subject_id}" / f"ses-{now:%Y%m%dT%H%M%S%fZ}"
+    folder = Path(store_root) / f"{SUBJECT_PREFIX}{subject_id}" / f"{SESSION_PREFIX}{now:%Y%m%dT%H%M%S%fZ}"
     try:
         folder.mkdir(parents=True, exist_ok=False)
     except FileExistsError as exc:
@@ -209,22 +221,27 @@ def new_session(store_root: Path, subject_id: str, manifest: dict,
         raise StoreError(f"cannot create session folder {folder}: {exc.strerror}",
                          hint="check the store path and free disk space") from exc
     doc = {"uid": str(uuid.uuid4()), "time": now.isoformat(), "subject": subject_id,
-           "status": "capturing", **manifest}
+           "status": SessionStatus.CAPTURING.value, **manifest}
     write_json_new(folder / MANIFEST, doc)
-    return SessionWriter(folder, cameras, n_steps)
+    writer = SessionWriter(folder, cameras, n_steps)
+    writer.start_run()
+    return writer
+
+
+def record_scan(session: Path, mesh: str) -> None:
+    """Note in the ledger that the face scanner's mesh (``mesh``, relative to the session) was added."""
+    repair_ledger_tail(session)
+    fd = os.open(Path(session) / LEDGER, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+    try:
+        os.write(fd, (json.dumps({"status": LineStatus.SCAN.value, "host_time": time.time(),
+                                  "scan": mesh}) + "\n").encode())
+    finally:
+        os.close(fd)
 
 
 def read_ledger(session: Path) -> list[dict]:
-    """Every whole line of the ledger; an unterminated last line (a crash mid-write) is skipped."""
-    lines = []
-    with open(Path(session) / LEDGER) as fh:
-        for line in fh:
-            if not line.endswith("\n"):
-                break
-            line = line.strip()
-            if line:
-                lines.append(json.loads(line))
-    return lines
+    """Every whole line of the ledger that parses (the rule of :mod:`dome_formats.ledger`)."""
+    return read_ledger_of(session).entries
 
 
 def repair_ledger_tail(session: Path) -> int:

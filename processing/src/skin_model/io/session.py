@@ -1,39 +1,43 @@
 """A captured session as processing sees it: manifest, raw frames, ledger.
 
-Processing reads the store's files directly (``docs/data-formats.md``) and
-never talks to the acquisition daemon.
+Processing reads the store's files directly, through the one reader of
+:mod:`dome_formats.ledger` (documents declared in :mod:`dome_formats.session`,
+tables in ``docs/data-formats.md``), and never talks to the acquisition
+daemon.  A torn last ledger line is not part of the ledger: its frame counts
+as missing, exactly as the validator and resume count it.
 """
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import zarr
+from dome_formats.ledger import Ledger, SessionFormatError, session_state
+from dome_formats.session import RAW_DIR, LineStatus
 from skin_model.errors import SessionDataError
 
 
 @dataclass
 class Session:
+    """``manifest`` is the manifest with the final state folded in (status, capture counts, scan);
+    ``ledger`` the ledger's whole lines; ``torn_ledger_bytes`` the length of a torn last line."""
+
     path: Path
     manifest: dict
     ledger: list
+    torn_ledger_bytes: int = 0
     _measured: dict | None = None
 
     @classmethod
     def open(cls, path) -> "Session":
         path = Path(path)
         try:
-            manifest = json.loads((path / "session.json").read_text())
-        except FileNotFoundError as exc:
-            raise SessionDataError(f"{path} is not a session folder (no session.json)") from exc
-        ledger = []
-        ledger_path = path / "events.jsonl"
-        if ledger_path.exists():
-            ledger = [json.loads(x) for x in ledger_path.read_text().splitlines() if x.strip()]
-        return cls(path, manifest, ledger)
+            state = session_state(path)
+        except SessionFormatError as exc:
+            raise SessionDataError(str(exc)) from exc
+        return cls(path, state.view(), state.ledger.entries, state.ledger.torn_bytes)
 
     @property
     def cameras(self) -> list[str]:
@@ -45,14 +49,14 @@ class Session:
 
     def stored(self) -> set[tuple[str, int]]:
         """(camera, step) pairs whose frame the ledger says is in the store."""
-        return {(e["camera"], e["step"]) for e in self.ledger if e.get("status") == "ok"}
+        return Ledger(entries=self.ledger).stored()
 
     def missing(self) -> list[tuple[str, int]]:
         have = self.stored()
         return [(c, s["index"]) for c in self.cameras for s in self.steps if (c, s["index"]) not in have]
 
     def frames(self, camera: str) -> zarr.Array:
-        return zarr.open_group(str(self.path / "raw.zarr"), mode="r")[camera]
+        return zarr.open_group(str(self.path / RAW_DIR), mode="r")[camera]
 
     def exposure_stack(self, camera: str, led: int) -> tuple[np.ndarray, np.ndarray]:
         """Raw frames (E, H, W, C) of one LED at every exposure, and exposures (E,) in s.
@@ -84,7 +88,7 @@ class Session:
             self._measured = {}
             tick_hz = self.manifest.get("controller", {}).get("tick_hz", 1_000_000)
             for e in self.ledger:
-                if e.get("status") == "ok" and "mcu_end_tick" in e and "mcu_start_tick" in e:
+                if e.get("status") == LineStatus.OK.value and "mcu_end_tick" in e and "mcu_start_tick" in e:
                     width = (e["mcu_end_tick"] - e["mcu_start_tick"]) * 1e6 / tick_hz
                     self._measured[(e["camera"], e["step"])] = width
         return self._measured

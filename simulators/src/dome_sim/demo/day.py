@@ -25,7 +25,7 @@ from dome_host.errors import CameraError
 from dome_host.session.capture import run_capture
 from dome_host.session.manifest import session_manifest
 from dome_host.session.plan import CapturePlan
-from dome_host.store.session_store import new_session, update_json
+from dome_host.store.session_store import new_session, record_scan
 from skin_model.geometry.camera import PinholeCamera
 from skin_model.geometry.mesh import Mesh, write_obj
 from skin_model.hdr import merge_hdr
@@ -169,7 +169,7 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
         fiber_media = _measure_fiber_sites(handle, session_path, calib_folder)
     (session_path / "scan").mkdir()
     write_obj(session_path / "scan" / "mesh.obj", Mesh(*subject.scanner_mesh(settings.mesh_subdivisions)))
-    update_json(session_path / "session.json", {"scan": "scan/mesh.obj"})
+    record_scan(session_path, "scan/mesh.obj")
     (session_path / "truth").mkdir()
     (session_path / "truth" / "ground_truth.json").write_text(json.dumps(
         {"subject": subject.truth(), "rig": rig.truth_json(), "fiber_skin": {site: _media_truth(m) for site, m in fiber_media.items()}},
