@@ -11,14 +11,16 @@ do, and nothing of the run enters the store but a ``-failed`` record):
    radiance, beam polynomial, camera gains, flags, drift against the last set
 5. ``fiber``: dark frames, flat reference, two phantoms (when the rig has a head)
 
-Each step's function takes the rig and the results so far and returns a
-:class:`StepResult`.  :func:`run_daily` writes the set when every step passed.
+Each step's function takes the rig and the
+:class:`~dome_calibration.state.DailyState` so far and returns a
+:class:`~dome_calibration.step_result.StepResult`.  :func:`run_daily` writes
+the set when every step passed.
 """
 
 from __future__ import annotations
 
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -29,7 +31,10 @@ from dome_calibration.fluorilon import LedSamples, fit_light_beams, led_samples,
 from dome_calibration.radiometry import RadiometryError, calibrate_camera_radiometry
 from dome_calibration.rig import CalibrationRig, CameraUnavailable
 from dome_calibration.record import calibration_documents, inherit
+from dome_calibration.state import DailyState
+from dome_calibration.step_result import StepResult
 from dome_calibration.store import latest_calibration, write_calibration, write_failed_attempt
+from dome_formats.calibration import LIGHTS
 from dome_calibration.targets import FLUORILON_POSES, PlanarTarget
 from skin_model.geometry.camera import PinholeCamera
 from skin_model.io.calibration import LightCalibration
@@ -55,26 +60,6 @@ class DailyPlan:
     refine_led_positions: bool = True
 
 
-@dataclass
-class StepResult:
-    name: str
-    ok: bool
-    reasons: list[str] = field(default_factory=list)     # why it failed, or what it checked
-    fix: str = ""                                        # what the technician should do
-    warnings: list[str] = field(default_factory=list)
-    figures: dict = field(default_factory=dict)          # numbers for qc.json
-    wall_s: float = 0.0
-
-    def line(self) -> str:
-        mark = "PASS" if self.ok else "FAIL"
-        text = f"[{mark}] {self.name} ({self.wall_s:.1f} s): " + "; ".join(self.reasons)
-        for w in self.warnings:
-            text += f"\n       warning: {w}"
-        if not self.ok and self.fix:
-            text += f"\n       what to do: {self.fix}"
-        return text
-
-
 def _capture_all(rig, cams, exposures, light, missing):
     out = {}
     for c in cams:
@@ -85,8 +70,8 @@ def _capture_all(rig, cams, exposures, light, missing):
     return out
 
 
-def step_radiometry(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult:
-    design = state["design"]
+def step_radiometry(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> StepResult:
+    design = state.design
     missing: list[str] = []
     rig.place("cap")
     dark = _capture_all(rig, design.cameras, [plan.dark_exposure_s] * 2, None, missing)
@@ -105,7 +90,7 @@ def step_radiometry(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepRe
             bad.append(f"{c}: {exc}")
     if bad:
         return StepResult("radiometry", False, bad, "check that lens caps and diffusers are on as asked")
-    state["radiometry"], state["radiometry_qc"] = radio, qc
+    state.radiometry, state.radiometry_qc = radio, qc
     worst = max(r.response_residual for r in radio.values())
     lin = max(r.linearity_error for r in radio.values())
     return StepResult("radiometry", True, [f"{len(radio)} cameras; response fit residual <= {worst:.2%}, "
@@ -113,8 +98,8 @@ def step_radiometry(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepRe
                       figures={"response_residual_max": worst, "linearity_error_max": lin})
 
 
-def step_geometry(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult:
-    design, radio = state["design"], state["radiometry"]
+def step_geometry(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> StepResult:
+    design, radio = state.design, state.radiometry
     views: dict[str, list] = {c: [] for c in design.cameras}
     missing: list[str] = []
     for where in geometry.CHARUCO_POSES:
@@ -140,18 +125,18 @@ def step_geometry(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResu
     if bad:
         return StepResult("geometry", False, bad, "check the board is flat and on the fixture; "
                                                  "a camera that moved needs its mount tightened")
-    state["geometry"] = geo
+    state.geometry = geo
     worst = max(g.reprojection_rms_px for g in geo.values())
     return StepResult("geometry", True, [f"{len(geo)} cameras, worst reprojection rms {worst:.3f} px"],
                       figures={"reprojection_rms_px": {c: g.reprojection_rms_px for c, g in geo.items()}})
 
 
-def _pinholes(state) -> dict[str, PinholeCamera]:
-    return {c: PinholeCamera(c, g.K, g.R, g.t_mm, g.width, g.height) for c, g in state["geometry"].items()}
+def _pinholes(state: DailyState) -> dict[str, PinholeCamera]:
+    return {c: PinholeCamera(c, g.K, g.R, g.t_mm, g.width, g.height) for c, g in state.geometry.items()}
 
 
-def step_colour(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult:
-    cams, radio = _pinholes(state), state["radiometry"]
+def step_colour(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> StepResult:
+    cams, radio = _pinholes(state), state.radiometry
     rig.place("chart", colour.CHART_POSE)
     missing: list[str] = []
     frames = _capture_all(rig, cams, plan.chart_exposures_s, None, missing)
@@ -165,7 +150,7 @@ def step_colour(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult
             unseen.append(c)
         else:
             mats[c], res[c] = M, r
-    ref = state["design"].reference_camera
+    ref = state.design.reference_camera
     if ref not in mats:
         return StepResult("colour", False, [f"the reference camera {ref} did not see the colour chart"],
                           "mount the chart on its fixture at the head position, patches facing the cameras")
@@ -173,14 +158,14 @@ def step_colour(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult
            if r > colour.MAX_RESIDUAL]
     if bad:
         return StepResult("colour", False, bad, "check the chart is clean and evenly lit (work light on)")
-    state["colour"] = mats
+    state.colour = mats
     warnings = [f"cameras that cannot see the chart keep no colour matrix: {', '.join(unseen)}"] if unseen else []
     return StepResult("colour", True, [f"{len(mats)} colour matrices, worst residual {max(res.values()):.3f}"],
                       warnings=warnings, figures={"colour_residual": res})
 
 
-def step_lights(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult:
-    design, radio, cams = state["design"], state["radiometry"], _pinholes(state)
+def step_lights(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> StepResult:
+    design, radio, cams = state.design, state.radiometry, _pinholes(state)
     leds = sorted(design.led_positions_mm)
     samples = {l: LedSamples() for l in leds}
     missing: list[str] = []
@@ -227,14 +212,14 @@ def step_lights(rig: CalibrationRig, state: dict, plan: DailyPlan) -> StepResult
         return StepResult("lights", False, [f"{len(dead)} of {len(leds)} LEDs showed no light on the target"],
                           "put the Fluorilon target on the fixture position asked for (it is not in view), "
                           "and check that the LED bank is powered")
-    state["lights"], state["lights_report"] = calib, report
+    state.lights, state.lights_report = calib, report
     warnings = [f"LED {l}: {why}" for l, why in report.flagged]
-    previous = state.get("previous_lights")
+    previous = state.previous_lights
     drift = None
     if previous is not None:
         drift = compare_lights(calib, previous)
         warnings += [f"LED {l}: {why}" for l, why in drift.flagged]
-        state["drift"] = drift
+        state.drift = drift
     fits = report.fits
     rms = max(f.residual_rms for f in fits.values())
     return StepResult("lights", True,
@@ -260,10 +245,10 @@ def run_daily(rig: CalibrationRig, store_root: Path, plan: DailyPlan | None = No
     folder written (the new set, or the ``-failed`` record).
     """
     plan = plan or DailyPlan()
-    state: dict = {"design": rig.design()}
+    state = DailyState(rig.design())
     last = latest_calibration(store_root)
     if last is not None:
-        state["previous_lights"] = LightCalibration.read(last / "lights.json")
+        state.previous_lights = LightCalibration.read(last / LIGHTS.name)
     inherited = []
     if only:
         if last is None:
@@ -280,13 +265,9 @@ def run_daily(rig: CalibrationRig, store_root: Path, plan: DailyPlan | None = No
         results.append(r)
         echo(r.line())
         if not r.ok:
-            qc = {"steps": [_step_json(x) for x in results], "failed_step": name}
+            qc = {"steps": [x.to_json() for x in results], "failed_step": name}
             return False, results, write_failed_attempt(store_root, qc)
     lights, cameras_doc, extra, qc = calibration_documents(state, results)
     qc["inherited"] = {"from": last.name, "parts": inherited} if inherited else None
     return True, results, write_calibration(store_root, lights, cameras_doc, qc, extra)
 
-
-def _step_json(r: StepResult) -> dict:
-    return {"name": r.name, "ok": r.ok, "reasons": r.reasons, "fix": r.fix, "warnings": r.warnings,
-            "figures": r.figures, "wall_s": r.wall_s}

@@ -39,8 +39,10 @@ from pathlib import Path
 import numpy as np
 from scipy.optimize import brentq
 
-FIBER_SCHEMA = "facedome.fiber-daily/1"
-SENSOR_SCHEMA = "facedome.fiber-calibration/1"   # the measurement's file (fiber_sensor.calibration)
+from dome_formats.calibration import FIBER_DAILY, FIBER_SENSOR, SchemaVersionError, check_schema
+
+FIBER_SCHEMA = FIBER_DAILY.schema
+SENSOR_SCHEMA = FIBER_SENSOR.schema     # the measurement's file (fiber_sensor.calibration)
 PHANTOM_TOLERANCE = 0.05   # relative rms of the check phantom against prediction (shot noise + radius error)
 SPOT_WINDOW_PX = 4         # half-width of the window that sums a spot's flux and centroid
 
@@ -263,7 +265,8 @@ def write_sensor_calibration(path: Path, calib: FiberCalibration | dict) -> None
 
 def read_fiber_json(path: Path) -> FiberCalibration:
     doc = json.loads(Path(path).read_text())
-    if doc.get("schema") != FIBER_SCHEMA:
-        raise ValueError(f"{path}: not a {FIBER_SCHEMA} file")
+    if doc.get("schema") is None:
+        raise SchemaVersionError(f"{path} has no schema; this software reads {FIBER_SCHEMA!r}")
+    check_schema(doc, FIBER_DAILY, path)
     return FiberCalibration(DarkModel(**doc["dark"]), np.asarray(doc["spot_rc_px"]), np.asarray(doc["throughput"]),
                             np.asarray(doc["radius_mm"]), float(doc["phantom_check_rms"]), doc.get("sensor"))

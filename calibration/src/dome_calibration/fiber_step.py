@@ -3,7 +3,7 @@
 Dark frames at ``DARK_EXPOSURES_S`` x ``DARK_TEMPERATURES_C`` (the cooled
 camera is stepped through its set points, bundle capped), the flat
 reference, phantom A (radii and response) and phantom B (the check). The
-result, ``state["fiber"]``, carries the measurement's calibration document
+result, ``state.fiber``, carries the measurement's calibration document
 (schema ``facedome.fiber-calibration/1``) under ``sensor`` in ``fiber.json``.
 """
 
@@ -12,6 +12,8 @@ from __future__ import annotations
 import numpy as np
 
 from dome_calibration import fiber, fiber_head
+from dome_calibration.state import DailyState
+from dome_calibration.step_result import StepResult
 
 DARK_EXPOSURES_S = (0.5, 2.0, 8.0)
 DARK_TEMPERATURES_C = (15.0, 25.0, 35.0)
@@ -22,16 +24,15 @@ PLAN = fiber_head.ReferencePlan(DARK_EXPOSURES_S, DARK_TEMPERATURES_C, REFERENCE
                                 REFERENCE_TEMPERATURE_C, FIT_PHANTOM, CHECK_PHANTOM)
 
 
-def step_fiber(rig, state: dict, plan):
-    from dome_calibration.daily import StepResult
-    head = rig.fiber_rig() if state["design"].fiber else None
+def step_fiber(rig, state: DailyState, plan) -> StepResult:
+    head = rig.fiber_rig() if state.design.fiber else None
     if head is None:
         return StepResult("fiber", True, ["the rig has no fiber sensor head: skipped"])
     try:
         calib, ref = fiber_head.calibrate_head(head, PLAN)
     except fiber_head.ReferenceError as exc:
         return StepResult("fiber", False, [str(exc)], exc.fix)
-    state["fiber"] = calib
+    state.fiber = calib
     rms = calib.phantom_rms
     nominal = np.asarray(head.design.radius_mm, float)
     figures = {"dark": calib.to_json()["dark"], "phantom_check_rms": rms,

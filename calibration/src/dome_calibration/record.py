@@ -10,7 +10,6 @@ R, t_mm, black_level, saturation, trigger_line``) and adds, per camera,
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 import numpy as np
@@ -18,67 +17,70 @@ import numpy as np
 from dome_calibration.fiber import read_fiber_json
 from dome_calibration.geometry import CameraGeometry
 from dome_calibration.radiometry import CameraRadiometry
+from dome_calibration.state import DailyState
+from dome_calibration.step_result import StepResult
+from dome_calibration.store import read_cameras_doc, read_qc
+from dome_formats.calibration import FIBER_DAILY, FIBER_SENSOR, LIGHTS
 from skin_model.io.calibration import LightCalibration
 
 
-def inherit(state: dict, folder: Path, run: set) -> list[str]:
+def inherit(state: DailyState, folder: Path, run: set) -> list[str]:
     """Fill ``state`` with the parts of set ``folder`` that the steps in ``run`` will not measure."""
-    cams = json.loads((Path(folder) / "cameras.json").read_text())["cameras"]
+    cams = read_cameras_doc(folder)["cameras"]
     parts = []
     if "radiometry" not in run:
-        state["radiometry"] = {c["name"]: CameraRadiometry.from_json(c["radiometry"]) for c in cams}
-        old_qc = json.loads((Path(folder) / "qc.json").read_text()).get("radiometry_qc", {})
-        state["radiometry_qc"] = {c: {"response_curve": curve} for c, curve in old_qc.items()}
+        state.radiometry = {c["name"]: CameraRadiometry.from_json(c["radiometry"]) for c in cams}
+        old_qc = read_qc(folder).get("radiometry_qc", {})
+        state.radiometry_qc = {c: {"response_curve": curve} for c, curve in old_qc.items()}
         parts.append("radiometry")
     if "geometry" not in run:
-        state["geometry"] = {c["name"]: CameraGeometry(
+        state.geometry = {c["name"]: CameraGeometry(
             c["name"], np.asarray(c["K"]), np.asarray(c.get("dist", np.zeros(5))), np.asarray(c["R"]),
             np.asarray(c["t_mm"]), c["width"], c["height"], c.get("reprojection_rms_px", float("nan")),
             c.get("views", 0), c.get("corners", 0), np.zeros((0, 2))) for c in cams}
         parts.append("geometry")
     if "colour" not in run:
-        state["colour"] = {c["name"]: np.asarray(c["colour_matrix"]) for c in cams if "colour_matrix" in c}
+        state.colour = {c["name"]: np.asarray(c["colour_matrix"]) for c in cams if "colour_matrix" in c}
         parts.append("colour")
     if "lights" not in run:
-        state["lights"] = LightCalibration.read(Path(folder) / "lights.json")
-        state["lights_report"] = None
+        state.lights = LightCalibration.read(Path(folder) / LIGHTS.name)
+        state.lights_report = None
         parts.append("lights")
-    if "fiber" not in run and (Path(folder) / "fiber.json").exists():
-        state["fiber"] = read_fiber_json(Path(folder) / "fiber.json")
+    if "fiber" not in run and (Path(folder) / FIBER_DAILY.name).exists():
+        state.fiber = read_fiber_json(Path(folder) / FIBER_DAILY.name)
         parts.append("fiber")
     return parts
 
 
-def calibration_documents(state: dict, results: list) -> tuple:
+def calibration_documents(state: DailyState, results: list[StepResult]) -> tuple:
     """(lights, cameras_doc, extra files, qc) from a daily run's state and step results."""
-    from dome_calibration.daily import _step_json
-    design = state["design"]
-    lights = state["lights"]
+    design = state.design
+    lights = state.lights
     cams = []
-    for name, g in state["geometry"].items():
-        radio = state["radiometry"][name]
+    for name, g in state.geometry.items():
+        radio = state.radiometry[name]
         doc = g.to_json()
         doc.update({"black_level": int(round(float(np.mean(radio.black_level)))),
                     "saturation": int(np.floor(radio.usable_max_dn)),
                     "trigger_line": design.cameras[name].get("trigger_line"),
                     "radiometry": radio.to_json()})
-        if name in state.get("colour", {}):
-            doc["colour_matrix"] = state["colour"][name].tolist()
+        if name in state.colour:
+            doc["colour_matrix"] = state.colour[name].tolist()
         cams.append(doc)
     cameras_doc = {"source": "dome calibrate daily", "cameras": cams}
-    report = state.get("lights_report")
+    report = state.lights_report
     flagged = list(report.flagged) if report is not None else []
-    if state.get("drift") is not None:
-        flagged += list(state["drift"].flagged)
-    qc = {"verdict": "pass", "steps": [_step_json(r) for r in results],
+    if state.drift is not None:
+        flagged += list(state.drift.flagged)
+    qc = {"verdict": "pass", "steps": [r.to_json() for r in results],
           "flagged_leds": [[int(l), why] for l, why in flagged],
           "led_residual_rms": {str(l): f.residual_rms for l, f in report.fits.items()} if report else {},
           "rig": design.meta,
-          "radiometry_qc": {c: q["response_curve"] for c, q in state.get("radiometry_qc", {}).items()}}
+          "radiometry_qc": {c: q["response_curve"] for c, q in state.radiometry_qc.items()}}
     extra = {}
-    if "fiber" in state:
-        extra["fiber.json"] = state["fiber"].to_json()
-        if getattr(state["fiber"], "sensor", None):
+    if state.fiber is not None:
+        extra[FIBER_DAILY.name] = state.fiber.to_json()
+        if state.fiber.sensor:
             # the file fiber_sensor.measure reads (schema facedome.fiber-calibration/1)
-            extra["fiber-sensor.json"] = state["fiber"].sensor_json()
+            extra[FIBER_SENSOR.name] = state.fiber.sensor_json()
     return lights, cameras_doc, extra, qc

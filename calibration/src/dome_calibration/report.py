@@ -19,9 +19,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from dome_formats.calibration import LIGHTS
 from dome_calibration.drift import DRIFT_THRESHOLD, drift_history
 from dome_calibration.radiometry import CameraRadiometry
-from dome_calibration.store import calibration_sets, calibration_status
+from dome_calibration.store import calibration_sets, calibration_status, read_cameras_doc, read_qc
 from skin_model.io.calibration import LightCalibration
 
 W, H, PAD = 640, 360, 48
@@ -128,9 +129,9 @@ def write_report(store_root: Path, out: Path | None = None) -> Path:
     if not sets:
         raise FileNotFoundError(f"no calibration set in {store_root}: run `dome calibrate daily`")
     folder = sets[-1]
-    qc = json.loads((folder / "qc.json").read_text())
-    cams = json.loads((folder / "cameras.json").read_text())["cameras"]
-    lights_all = [LightCalibration.read(s / "lights.json") for s in sets]
+    qc = read_qc(folder)
+    cams = read_cameras_doc(folder)["cameras"]
+    lights_all = [LightCalibration.read(s / LIGHTS.name) for s in sets]
     status = calibration_status(store_root)
     rows = "".join(f"<tr><td>{html.escape(s['name'])}</td><td class={'ok' if s['ok'] else 'bad'}>"
                    f"{'PASS' if s['ok'] else 'FAIL'}</td><td>{html.escape('; '.join(s['reasons']))}"

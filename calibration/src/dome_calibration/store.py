@@ -18,6 +18,7 @@ import uuid
 from dataclasses import dataclass, field
 from pathlib import Path
 
+from dome_formats.calibration import CALIBRATION_DIR, CAMERAS, FAILED_SUFFIX, LIGHTS, QC, check_schema
 from skin_model.io.calibration import LightCalibration
 
 VALIDITY_HOURS = 24.0
@@ -25,6 +26,20 @@ VALIDITY_HOURS = 24.0
 
 def _now() -> _dt.datetime:
     return _dt.datetime.now(_dt.timezone.utc)
+
+
+def read_qc(folder: Path) -> dict:
+    """The set's qc.json, refused if of another schema version."""
+    doc = json.loads((Path(folder) / QC.name).read_text())
+    check_schema(doc, QC, Path(folder) / QC.name)
+    return doc
+
+
+def read_cameras_doc(folder: Path) -> dict:
+    """The set's cameras.json as written, refused if of another schema version."""
+    doc = json.loads((Path(folder) / CAMERAS.name).read_text())
+    check_schema(doc, CAMERAS, Path(folder) / CAMERAS.name)
+    return doc
 
 
 def _write(path: Path, doc) -> None:
@@ -41,7 +56,7 @@ def _jsonable(x):
 
 def _new_folder(store_root: Path, suffix: str = "") -> tuple[Path, _dt.datetime]:
     now = _now()
-    root = Path(store_root) / "calibration"
+    root = Path(store_root) / CALIBRATION_DIR
     root.mkdir(parents=True, exist_ok=True)
     folder = root / f"{now:%Y%m%dT%H%M%S%fZ}{suffix}"
     folder.mkdir(exist_ok=False)          # never overwrite a set
@@ -57,28 +72,28 @@ def write_calibration(store_root: Path, lights: LightCalibration, cameras: dict,
     folder, now = _new_folder(store_root)
     meta = {"uid": str(uuid.uuid4()), "time": now.isoformat(), "valid_hours": valid_hours}
     lights.meta = {**lights.meta, **meta}
-    _write(folder / "lights.json", lights.to_json())
-    _write(folder / "cameras.json", {**cameras, **meta})
+    _write(folder / LIGHTS.name, lights.to_json())
+    _write(folder / CAMERAS.name, {"schema": CAMERAS.schema, **cameras, **meta})
     for name, doc in (extra or {}).items():
         _write(folder / name, {**doc, **meta})
-    _write(folder / "qc.json", {**qc, **meta})        # last: a set is complete once qc.json exists
+    _write(folder / QC.name, {"schema": QC.schema, **qc, **meta})   # last: a set is complete once qc.json exists
     return folder
 
 
 def write_failed_attempt(store_root: Path, qc: dict) -> Path:
     """``calibration/<time>-failed/qc.json``: what failed and why; nothing else is written."""
-    folder, now = _new_folder(store_root, "-failed")
-    _write(folder / "qc.json", {**qc, "time": now.isoformat(), "verdict": "fail"})
+    folder, now = _new_folder(store_root, FAILED_SUFFIX)
+    _write(folder / QC.name, {"schema": QC.schema, **qc, "time": now.isoformat(), "verdict": "fail"})
     return folder
 
 
 def calibration_sets(store_root: Path) -> list[Path]:
     """Complete sets, oldest first."""
-    root = Path(store_root) / "calibration"
+    root = Path(store_root) / CALIBRATION_DIR
     if not root.is_dir():
         return []
     return sorted(p for p in root.iterdir()
-                  if (p / "lights.json").exists() and (p / "qc.json").exists())
+                  if (p / LIGHTS.name).exists() and (p / QC.name).exists())
 
 
 def latest_calibration(store_root: Path) -> Path | None:
@@ -87,7 +102,7 @@ def latest_calibration(store_root: Path) -> Path | None:
 
 
 def calibration_age_hours(folder: Path, now: _dt.datetime | None = None) -> float:
-    meta = json.loads((Path(folder) / "qc.json").read_text())
+    meta = read_qc(folder)
     t = _dt.datetime.fromisoformat(meta["time"])
     return ((now or _now()) - t).total_seconds() / 3600.0
 

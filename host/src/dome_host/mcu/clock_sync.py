@@ -14,14 +14,17 @@ import threading
 import time
 from collections import deque
 from dataclasses import dataclass
-from typing import TYPE_CHECKING
+from typing import Protocol
 
 from dome_host.protocol.dictionary import CONSTANTS
 
 MAX_SLOPE_SE_PPM = 20.0
 
-if TYPE_CHECKING:
-    from dome_host.mcu.link import McuLink
+
+class TimedCaller(Protocol):
+    """What the clock fit needs of a link (``McuLink`` is one): a call with its host send/receive times."""
+
+    def call_timed(self, command: str, **fields) -> tuple[dict, float, float]: ...
 
 
 @dataclass(frozen=True)
@@ -51,7 +54,7 @@ class ClockSync:
             self._samples.append(ClockSample((t_send + t_recv) / 2, tick, t_recv - t_send))
             self._fit()
 
-    def sync(self, link: "McuLink", n: int = 16) -> dict:
+    def sync(self, link: TimedCaller, n: int = 16) -> dict:
         """Takes n get_clock round trips and refits; returns .quality."""
         for _ in range(n):
             reply, t_send, t_recv = link.call_timed("get_clock")

@@ -1,6 +1,8 @@
 """The calibration files processing needs: camera geometry and LED radiance.
 
 ``cameras.json``: per camera K, R, t_mm, width, height, black_level, saturation.
+Both carry a ``schema`` (:mod:`dome_formats.calibration`) that the readers
+check before anything else.
 ``lights.json``: per LED its position (mm) and radiant intensity per colour
 channel, and per camera the radiometric gain relative to the reference
 camera, all in the units of the reference camera's counts per second.
@@ -26,8 +28,19 @@ from pathlib import Path
 
 import numpy as np
 
+from dome_formats.calibration import CAMERAS, LIGHTS, CalibrationFile, SchemaVersionError, check_schema
 from skin_model.geometry.camera import PinholeCamera
 from skin_model.errors import CalibrationError
+
+
+def read_versioned(path, file: CalibrationFile) -> dict:
+    """The JSON document at ``path``, refused (CalibrationError naming file and versions) unless of ``file``'s schema."""
+    doc = json.loads(Path(path).read_text())
+    try:
+        check_schema(doc, file, path)
+    except SchemaVersionError as exc:
+        raise CalibrationError(str(exc)) from exc
+    return doc
 
 
 BEAM_TERMS = ("1", "a", "b", "a^2", "a b", "b^2")
@@ -96,7 +109,7 @@ class LightCalibration:
 
     @classmethod
     def read(cls, path) -> "LightCalibration":
-        doc = json.loads(Path(path).read_text())
+        doc = read_versioned(path, LIGHTS)
         pos, inten, beam = {}, {}, {}
         for led in doc["leds"]:
             ch = int(led["channel"])
@@ -121,7 +134,7 @@ class LightCalibration:
             if ch in self.beam:
                 entry["beam"] = self.beam[ch].to_json()
             leds.append(entry)
-        return {"leds": leds, "camera_gain": self.camera_gain, "meta": self.meta}
+        return {"schema": LIGHTS.schema, "leds": leds, "camera_gain": self.camera_gain, "meta": self.meta}
 
     def irradiance(self, led: int, points_mm: np.ndarray, normals: np.ndarray):
         """E (N, C), unit vector to the LED (N, 3), and cos(theta_i) (N,) - Weyrich 2006, Eq. 8."""
@@ -137,7 +150,7 @@ class LightCalibration:
 
 
 def read_cameras(path) -> dict[str, PinholeCamera]:
-    doc = json.loads(Path(path).read_text())
+    doc = read_versioned(path, CAMERAS)
     cams = {}
     for c in doc["cameras"]:
         for key in ("K", "R", "t_mm"):
@@ -149,5 +162,5 @@ def read_cameras(path) -> dict[str, PinholeCamera]:
 
 def read_camera_levels(path) -> dict[str, tuple[int, int]]:
     """Black level and saturation per camera."""
-    doc = json.loads(Path(path).read_text())
+    doc = read_versioned(path, CAMERAS)
     return {c["name"]: (int(c["black_level"]), int(c["saturation"])) for c in doc["cameras"]}
