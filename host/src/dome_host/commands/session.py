@@ -12,6 +12,8 @@ import contextlib
 import json
 from pathlib import Path
 
+from dome_formats.ledger import session_state
+from dome_formats.session import MANIFEST_FILE
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import run_job
 from dome_host.commands.options import add_store_argument, existing_store
@@ -80,7 +82,7 @@ def session_list(args) -> dict:
 def session_show(args) -> dict:
     row = _find(args)
     with _reading(row["folder"], "the session is unchanged"):
-        manifest = json.loads((Path(row["folder"]) / "session.json").read_text())
+        manifest = session_state(Path(row["folder"])).view()
         missing = len(missing_frames(Path(row["folder"])))
     calib = manifest.get("calibration") or {}
     print(f"session {manifest['uid']}  subject {manifest['subject']}  {manifest['time']}")
@@ -95,7 +97,7 @@ def session_show(args) -> dict:
 
 def session_validate(args) -> dict:
     candidate = Path(args.session)
-    folder = candidate if (candidate / "session.json").exists() else Path(_find(args)["folder"])
+    folder = candidate if (candidate / MANIFEST_FILE).exists() else Path(_find(args)["folder"])
     report = validate_session(folder)
     print(f"{folder}: {report['stored']}/{report['expected']} frames stored; {report['missing']} missing, "
           f"{report['duplicated']} duplicated, {report['corrupt']} corrupt, "
