@@ -84,6 +84,17 @@ static void report_frame(uint64_t end_tick)
     command_send_async(buf, msg_encode_frame_report(buf, &m));
 }
 
+static void report_rise(void)
+{
+    uint8_t buf[MSG_TRIGGER_RISE_LEN];
+    struct msg_trigger_rise m = {
+        .step = run.k,
+        .trigger_mask = plan[run.k].trigger_mask,
+        .tick = run.rise_tick,
+    };
+    command_send_async(buf, msg_encode_trigger_rise(buf, &m));
+}
+
 static void step_event(uint64_t now)
 {
     const struct step *s = &plan[run.k];
@@ -112,6 +123,7 @@ static void step_event(uint64_t now)
         run.rise_tick = now;
         if (now - (run.t0 + s->settle_us) > SEQ_LATE_US)
             run.flags |= FRAME_FLAG_LATE;
+        report_rise();
         run.phase = PH_FALL;
         break;
     case PH_FALL:

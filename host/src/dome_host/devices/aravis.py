@@ -209,10 +209,12 @@ class AravisCamera:
             cam.set_exposure_time(float(first_us))
             self._applied_us[0] = int(round(cam.get_exposure_time()))
 
-    def software_trigger(self) -> None:
+    def software_trigger(self, exposure_us: int | None = None) -> None:
         """Fire the next software trigger, with the exposure the sequence plans for it.
 
-        Only in SOFTWARE mode (tests, bench work).  The fake GigE camera polls
+        Only in SOFTWARE mode.  ``exposure_us`` overrides the plan's for this
+        trigger (a software-triggered rig that skipped a step fires the
+        camera's k-th trigger for a later step).  The fake GigE camera polls
         its trigger at 25 Hz: fire the next one after the previous frame came.
         """
         _, _, GLib = _aravis()
@@ -221,8 +223,8 @@ class AravisCamera:
             raise CameraError(f"camera {self.name} is not armed for software triggers")
         k = self._n_software_triggers
         try:
-            want_us = planned_exposure_us(trigger.exposure_us, k)
-            if want_us and k not in self._applied_us:
+            want_us = planned_exposure_us(trigger.exposure_us, k) if exposure_us is None else exposure_us
+            if want_us and (k not in self._applied_us or self._applied_us[k] != want_us):
                 self._cam.set_exposure_time(float(want_us))
                 self._applied_us[k] = int(round(self._cam.get_exposure_time()))
             self._cam.software_trigger()

@@ -42,6 +42,7 @@ class InterlockConfig:
     door_line: LineId = 1
     trigger_monitor_line: LineId | None = None
     debounce_us: int = 5_000           # contact bounce of the e-stop and door switches
+    active_low: bool = True            # the safe (closed) contact pulls the line low
     consumer: str = "facedome"
 
 
@@ -84,8 +85,8 @@ class Interlocks:
         self.config = config
         gpiod, Bias, Direction, Edge = _gpiod()
         debounce = timedelta(microseconds=config.debounce_us)
-        safety = gpiod.LineSettings(direction=Direction.INPUT, edge_detection=Edge.BOTH, bias=Bias.PULL_UP,
-                                    active_low=True, debounce_period=debounce)
+        safety = gpiod.LineSettings(direction=Direction.INPUT, edge_detection=Edge.BOTH, bias=Bias.PULL_UP if config.active_low else Bias.PULL_DOWN,
+                                    active_low=config.active_low, debounce_period=debounce)
         lines: dict = {(config.estop_line, config.door_line): safety}
         if config.trigger_monitor_line is not None:
             lines[config.trigger_monitor_line] = gpiod.LineSettings(direction=Direction.INPUT,

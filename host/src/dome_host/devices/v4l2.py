@@ -149,7 +149,7 @@ class V4L2Camera:
                     source.value = s.trigger_source_value
             elif trigger_ctl is not None and self._control(s.software_trigger_control) is not None:
                 trigger_ctl.value = s.trigger_on_value
-            self._trigger, self._applied_us = trigger, {}
+            self._trigger, self._applied_us, self._n_software_triggers = trigger, {}, 0
             if trigger.mode != TriggerMode.EXTERNAL_WIDTH and trigger.exposure_us:
                 self._applied_us[0] = self._set_exposure_us(trigger.exposure_us[0])
             n_buffers = max(2, min(trigger.number_of_events + 1, MAX_BUFFERS))
@@ -167,12 +167,17 @@ class V4L2Camera:
                                         name=f"v4l2-{self.name}")
         self._thread.start()
 
-    def software_trigger(self) -> None:
-        """Fire the driver's software trigger button (SOFTWARE mode on a triggerable driver)."""
+    def software_trigger(self, exposure_us: int | None = None) -> None:
+        """Fire the driver's software trigger button (SOFTWARE mode on a triggerable driver).
+
+        ``exposure_us`` overrides the plan's exposure for this trigger."""
         button = self._control(self.settings.software_trigger_control)
         if button is None or self._trigger is None or self._trigger.mode != TriggerMode.SOFTWARE:
             raise CameraError(f"camera {self.name} has no software trigger armed",
                               hint="without one, SOFTWARE mode streams free-running frames")
+        if exposure_us is not None:
+            self._applied_us[self._n_software_triggers] = self._set_exposure_us(exposure_us)
+        self._n_software_triggers += 1
         button.push()
 
     def _pump(self, reader, trigger: TriggerInfo) -> None:

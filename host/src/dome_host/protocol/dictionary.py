@@ -4,7 +4,7 @@ firmware/protocol/commands.toml.  Do not edit; regenerate with
 """
 
 PROTOCOL_VERSION = 1
-SCHEMA_HASH = 0x3b936819
+SCHEMA_HASH = 0xc3293127
 
 CONSTANTS = {
     'tick_hz': 1000000,
@@ -69,6 +69,7 @@ MESSAGES = {
     'pump_report': {'id': 134, 'fields': (('vacuum_kpa_x100', 'u16'), ('setpoint_kpa_x100', 'u16'), ('tolerance_kpa_x100', 'u16'), ('pwm', 'u16'), ('state', 'u8'), ('vent_open', 'u8'), ('source_level', 'u8'), ('adc', 'u16')), 'async': False},
     'exposure_report': {'id': 147, 'fields': (('step', 'u16'), ('line', 'u8'), ('start_tick', 'u64'), ('end_tick', 'u64'), ('flags', 'u8')), 'async': True},
     'pump_event': {'id': 148, 'fields': (('event', 'u8'), ('vacuum_kpa_x100', 'u16'), ('tick', 'u64')), 'async': True},
+    'trigger_rise': {'id': 149, 'fields': (('step', 'u16'), ('trigger_mask', 'u16'), ('tick', 'u64')), 'async': True},
 }
 
 STATES = {

@@ -21,6 +21,7 @@ directly as ``module:callable``.
 
 from __future__ import annotations
 
+import argparse
 import importlib
 import json
 from importlib.metadata import entry_points
@@ -66,7 +67,13 @@ def load_provider(spec: str):
 
 
 def rig_spec(args) -> str | None:
-    """The provider named on a command line: ``--sim`` means the ``sim`` entry point."""
+    """The provider named on a command line: ``--sim`` means the ``sim`` entry point,
+    ``--rig-config FILE`` the ``lab`` one."""
+    if getattr(args, "rig_config", None) is not None:
+        if getattr(args, "sim", False) or getattr(args, "rig", None) not in (None, "lab"):
+            raise UsageError("--rig-config describes the lab rig: it cannot go with --sim or another --rig",
+                             hint="give either --sim, or --rig-config FILE")
+        return "lab"
     if getattr(args, "rig", None):
         return args.rig
     if getattr(args, "sim", False):
@@ -78,7 +85,8 @@ def open_rig(spec: str | None, options: dict | None = None):
     """The rig's context manager; UsageError if no rig was named."""
     if not spec:
         raise UsageError("no rig to capture on",
-                         hint="give --sim for the simulated dome, or --rig MODULE:CALLABLE")
+                         hint="give --sim for the simulated dome, --rig-config FILE for the lab's, "
+                              "or --rig MODULE:CALLABLE")
     return load_provider(spec)(dict(options or {}))
 
 
@@ -90,6 +98,14 @@ def led_channels(handle) -> tuple[int, ...]:
     return tuple(range(n))
 
 
+class _RigConfig(argparse.Action):
+    """``--rig-config FILE``: remembered, and passed to the provider as its ``config`` option."""
+
+    def __call__(self, parser, namespace, value, option_string=None):
+        namespace.rig_config = value
+        namespace.rig_opt = [*(getattr(namespace, "rig_opt", None) or []), "config=" + json.dumps(value)]
+
+
 def add_rig_arguments(parser) -> None:
     parser.add_argument("--sim", action="store_true",
                         help="the simulated dome (the 'sim' rig of the simulators package)")
@@ -97,3 +113,6 @@ def add_rig_arguments(parser) -> None:
                         help="a rig provider: an entry-point name in dome.rigs, or MODULE:CALLABLE")
     parser.add_argument("--rig-opt", action="append", default=[], metavar="KEY=VALUE",
                         help="an option for the rig provider (repeatable; values may be JSON)")
+    parser.add_argument("--rig-config", action=_RigConfig, default=None, metavar="FILE",
+                        help="the lab's hardware rig described by FILE (the 'lab' rig; template in "
+                             "docs/hardware-backends.md)")

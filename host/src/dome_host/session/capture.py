@@ -156,16 +156,21 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
             if (name, meaning.index) not in needed:
                 continue
             problem = frame_problem(frame, writer.frame_shape(name), levels[name])
-            if problem is None and abs(frame.exposure_us - width) > EXPOSURE_MATCH_TOL * width + 2:
+            confirm = getattr(cameras[name], "confirm_against_report", None)   # a software trigger's rule
+            if problem is None and confirm is not None:
+                problem = confirm(frame, rep)
+            elif problem is None and abs(frame.exposure_us - width) > EXPOSURE_MATCH_TOL * width + 2:
                 problem = f"exposure {frame.exposure_us} us does not match the trigger's {width} us"
-            if problem is None and len(offsets[name]) > 1:
+            if problem is None and confirm is None and len(offsets[name]) > 1:
                 ref = float(np.median(offsets[name]))
                 if abs(offset - ref) > plan.frame_period_us / 2:
                     problem = "its timestamp does not fit this step (frame counter out of step)"
             event = {"pass": pass_index, "led": meaning.led, "exposure_index": meaning.exposure_index,
                      "exposure_us": meaning.exposure_us, "frame_id": frame.frame_id,
                      "device_tick": frame.device_tick, "mcu_start_tick": rep["start_tick"],
-                     "mcu_end_tick": rep["end_tick"], "host_time": time.time()}
+                     "mcu_end_tick": rep["end_tick"], "host_time": time.time(),
+                     **({"software_trigger": frame.meta["software_trigger"]}
+                        if "software_trigger" in frame.meta else {})}
             if problem is not None:
                 writer.record({"camera": name, "step": meaning.index, **event,
                                "status": "rejected", "frame_status": frame.status.value,
@@ -184,7 +189,7 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
         deadline = time.monotonic() + LEAD_TIME_US / 1e6 + duration_s + 5.0
         for name, cam in cameras.items():
             cam.arm(TriggerInfo(number_of_events=len(steps),
-                                exposure_us=tuple(s.exposure_us for s in steps)))
+                                exposure_us=tuple(m.exposure_us for m in meanings)))
             readers[name] = _FrameReader(name, cam, len(steps), deadline)
             readers[name].start()
         t_start = last_check = time.monotonic() + LEAD_TIME_US / 1e6

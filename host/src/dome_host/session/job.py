@@ -188,7 +188,8 @@ class CaptureJob:
         self._controller_notes(found)
         plan = CapturePlan(leds=tuple(req.leds or led_channels(handle)), exposures_us=tuple(req.exposures_us),
                            trigger_lines=dict(handle.trigger_lines), order=req.order,
-                           settle_us=req.settle_us, frame_period_us=req.frame_period_us)
+                           settle_us=req.settle_us, frame_period_us=req.frame_period_us,
+                           trigger_latency_us=getattr(handle, "trigger_latency_us", 0))
         plan.validate()
         infos = {name: cam.info for name, cam in handle.cameras.items()}
         manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator)

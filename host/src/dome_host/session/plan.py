@@ -38,6 +38,9 @@ class CapturePlan:
     settle_us: int = 2_000
     frame_period_us: int = 83_334          # 12 fps, the paper's cameras
     level: int = 255
+    # Software-triggered cameras start late by up to this much: each step's LED
+    # stays lit for its exposure plus this budget (0 for line-triggered rigs).
+    trigger_latency_us: int = 0
 
     def validate(self) -> None:
         if not self.leds:
@@ -55,11 +58,15 @@ class CapturePlan:
             raise UsageError("each camera needs its own trigger line, 0 to 15")
         if self.order not in ("two_pass", "interleaved"):
             raise UsageError(f"unknown HDR order {self.order!r}; use two_pass or interleaved")
-        longest = max(self.exposures_us) + self.settle_us
+        if self.trigger_latency_us < 0:
+            raise UsageError("the trigger latency budget cannot be negative")
+        longest = max(self.exposures_us) + self.settle_us + self.trigger_latency_us
         if longest >= self.frame_period_us:
+            budget = f" + trigger latency budget {self.trigger_latency_us}" if self.trigger_latency_us else ""
             raise UsageError(
-                f"settle + longest exposure ({longest} us) does not fit the frame period "
-                f"({self.frame_period_us} us)")
+                f"settle + longest exposure{budget} ({longest} us) does not fit the frame period "
+                f"({self.frame_period_us} us)",
+                hint=f"give a frame period of at least {longest + 1_000} us")
 
     @property
     def trigger_mask(self) -> int:
@@ -78,11 +85,11 @@ class CapturePlan:
     def controller_steps(self, meanings: list[StepMeaning] | None = None) -> list[PlanStep]:
         meanings = self.meanings() if meanings is None else meanings
         return [PlanStep(led=m.led, level=self.level, settle_us=self.settle_us,
-                         exposure_us=m.exposure_us, period_us=self.frame_period_us,
+                         exposure_us=m.exposure_us + self.trigger_latency_us, period_us=self.frame_period_us,
                          trigger_mask=self.trigger_mask) for m in meanings]
 
     def to_json(self) -> dict:
         return {"leds": list(self.leds), "exposures_us": list(self.exposures_us),
                 "trigger_lines": dict(self.trigger_lines), "order": self.order,
                 "settle_us": self.settle_us, "frame_period_us": self.frame_period_us,
-                "level": self.level}
+                "level": self.level, "trigger_latency_us": self.trigger_latency_us}

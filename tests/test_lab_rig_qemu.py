@@ -1,0 +1,237 @@
+"""The lab rig with real parts in software: the STM32F4 image in qemu, GigE Vision fake cameras.
+
+The controller is ``build/stm32/stm32f4/facedome-fw-qemu.elf`` booted in
+``qemu-system-arm -M netduinoplus2``, its USART1 on a pty; the cameras are
+``arv-fake-gv-camera-0.8`` processes, one 127.0.0.x address each, inside a
+private network namespace (``host/tests/netns.py``).  A rig config names
+them, software-triggered (the fake cameras have no trigger input), and the
+test drives ``dome rig check --config`` and ``dome capture run --rig-config``
+through the whole session, then ``dome session validate``.
+
+What this cannot check, because qemu emulates no GPIO on this board: the
+LED driver and trigger outputs (the pin writes go nowhere), the cameras'
+exposure-active lines (every ``exposure_report`` says no_exposure, which the
+capture does not rely on), the e-stop input and the gpiod interlock lines
+(the config has no ``[interlocks]``), and the pump's pressure sensor (the
+emulation build reads the ADC as 0).  The LED is "lit" only in the
+controller's own account: its ``trigger_rise`` and ``frame_report``
+messages, which are what the host's software trigger and frame confirmation
+use.  The fake cameras' pixel values are not radiometric.
+"""
+
+from __future__ import annotations
+
+import importlib.util
+import json
+import os
+import pathlib
+import re
+import shutil
+import subprocess
+import sys
+import time
+
+import pytest
+
+ROOT = pathlib.Path(__file__).resolve().parents[1]
+ELF = pathlib.Path(os.environ.get("FACEDOME_STM32_ELF", ROOT / "build" / "stm32" / "stm32f4" / "facedome-fw-qemu.elf"))
+QEMU = shutil.which("qemu-system-arm")
+FAKE = "arv-fake-gv-camera-0.8"
+ADDRESSES = ["127.0.0.2", "127.0.0.3", "127.0.0.4"]
+LEDS = (0, 5, 9)
+EXPOSURES_US = (4_000, 12_000)
+# The fake camera polls its software trigger at 25 Hz: a trigger waits up to
+# 40 ms before the exposure starts; 50 ms leaves margin for a loaded host.
+LATENCY_US = 50_000
+
+pytestmark = pytest.mark.slow
+
+
+def _netns():
+    spec = importlib.util.spec_from_file_location("dome_tests_netns", ROOT / "host" / "tests" / "netns.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def rig_toml(pty: str, addresses: list[str], latency_us: int = LATENCY_US) -> str:
+    cams = "".join(f"""
+[cameras.cam{i}]
+backend = "aravis"
+address = "{a}"
+serial = "LAB{i:02d}"
+trigger_line = {i}
+trigger = "software"
+trigger_latency_us = {latency_us}
+pixel_format = "Mono16"
+roi_px = [0, 0, 64, 48]
+exposure_min_us = 100
+exposure_max_us = 100000
+""" for i, a in enumerate(addresses))
+    return f"""name = "qemu and fake GigE cameras"
+
+[controller]
+link = "serial"
+device = "{pty}"
+baud = 1000000
+
+[leds]
+channels = [{", ".join(map(str, LEDS))}]
+geometry = "calibration"
+{cams}"""
+
+
+def _dome(*argv: str, timeout_s: float = 60) -> subprocess.CompletedProcess:
+    return subprocess.run([sys.executable, "-m", "dome_host.cli", "--json", *argv], capture_output=True,
+                          text=True, timeout=timeout_s)
+
+
+def _last_json(run: subprocess.CompletedProcess) -> dict:
+    lines = [ln for ln in run.stdout.strip().splitlines() if ln.startswith("{")]
+    return json.loads(lines[-1]) if lines else {}
+
+
+# -- inside the namespace -------------------------------------------------------------------
+
+def _boot_qemu(netns) -> tuple[subprocess.Popen, str]:
+    proc = subprocess.Popen([QEMU, "-M", "netduinoplus2", "-nographic", "-monitor", "none",
+                             "-serial", "pty", "-kernel", str(ELF)],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, stdin=subprocess.DEVNULL,
+                            text=True, preexec_fn=netns._die_with_parent)
+    line = proc.stdout.readline()        # "char device redirected to /dev/pts/N (label serial0)"
+    m = re.search(r"/dev/pts/\d+", line)
+    assert m, f"qemu did not print its pty: {line!r}"
+    return proc, m.group(0)
+
+
+def _inner(workdir: pathlib.Path) -> dict:
+    netns = _netns()
+    out: dict = {}
+    for i, address in enumerate(ADDRESSES):
+        netns.spawn_tied([FAKE, "-i", address, "-s", f"LAB{i:02d}"])
+    unbound = netns.wait_udp_bound([(a, 3956) for a in ADDRESSES], timeout_s=10)
+    assert not unbound, f"fake cameras did not start: {unbound}"
+    qemu, pty = _boot_qemu(netns)
+    try:
+        good = workdir / "lab.toml"
+        good.write_text(rig_toml(pty, ADDRESSES))
+        t0 = time.monotonic()
+        run = _dome("rig", "check", "--config", str(good))
+        out["check"] = {"rc": run.returncode, "stdout": run.stdout, "stderr": run.stderr, "s": time.monotonic() - t0}
+
+        missing = workdir / "missing-camera.toml"
+        missing.write_text(rig_toml(pty, [*ADDRESSES[:2], "127.0.0.9"]))
+        run = _dome("rig", "check", "--config", str(missing))
+        out["check_missing"] = {"rc": run.returncode, "stdout": run.stdout, "stderr": run.stderr}
+
+        store = workdir / "store"
+        t0 = time.monotonic()
+        run = _dome("capture", "run", "--store", str(store), "--rig-config", str(good), "--subject", "S0042",
+                    "--exposures-us", ",".join(map(str, EXPOSURES_US)),
+                    "--allow-stale-calibration", "lab rig test: no calibration on a fake dome",
+                    timeout_s=120)
+        out["capture"] = {"rc": run.returncode, "json": _last_json(run), "stderr": run.stderr[-3000:],
+                          "s": time.monotonic() - t0}
+        session = out["capture"]["json"].get("session")
+        if session:
+            run = _dome("session", "validate", session)
+            out["validate"] = {"rc": run.returncode, "json": _last_json(run), "stdout": run.stdout[-2000:],
+                               "stderr": run.stderr[-2000:]}
+            ledger = pathlib.Path(session) / "events.jsonl"
+            out["events"] = [json.loads(ln) for ln in ledger.read_text().splitlines() if ln.strip()]
+            out["manifest"] = json.loads((pathlib.Path(session) / "session.json").read_text())
+    finally:
+        qemu.terminate()
+        qemu.wait(timeout=5)
+    return out
+
+
+# -- the tests, outside ----------------------------------------------------------------------
+
+@pytest.fixture(scope="module")
+def report(tmp_path_factory) -> dict:
+    if QEMU is None or not ELF.is_file():
+        pytest.skip("needs qemu-system-arm and the STM32 image (make firmware)")
+    netns = _netns()
+    reason = netns.unavailable_reason(FAKE)
+    if reason:
+        pytest.skip(reason)
+    pytest.importorskip("gi")
+    workdir = tmp_path_factory.mktemp("lab")
+    t0 = time.monotonic()
+    run = netns.run_in_netns([sys.executable, str(pathlib.Path(__file__).resolve()), "--inner", str(workdir)],
+                             ADDRESSES, timeout_s=240)
+    assert run.returncode == 0, f"namespace run failed:\n{run.stdout[-3000:]}\n{run.stderr[-4000:]}"
+    out = json.loads(run.stdout.strip().splitlines()[-1])
+    out["total_s"] = time.monotonic() - t0
+    return out
+
+
+def _failed_checks(stdout: str) -> list[str]:
+    return [ln for ln in stdout.splitlines() if ln.startswith("NO ")]
+
+
+def _clock_only(failed: list[str]) -> bool:
+    """qemu's SysTick loses interrupts on a loaded host, so its clock mapping's
+    rms can exceed the 200 us a real controller keeps: that check may fail here
+    and only that one."""
+    return all(re.match(r"NO\s+clock\b", ln) for ln in failed)
+
+
+def test_rig_check_passes_on_the_emulated_rig(report):
+    check = report["check"]
+    failed = _failed_checks(check["stdout"])
+    assert check["rc"] == (10 if failed else 0) and _clock_only(failed), check
+    for name in ("config", "controller", "schema hash", "camera cam0", "camera cam1", "camera cam2",
+                 "camera cam2 trigger", "leds"):
+        assert re.search(rf"^ok\s+{re.escape(name)}\b", check["stdout"], re.M), (name, check["stdout"])
+
+
+def test_rig_check_names_a_missing_camera_with_what_to_do(report):
+    check = report["check_missing"]
+    assert check["rc"] == 10, check
+    failed = _failed_checks(check["stdout"])
+    [line] = [ln for ln in failed if "camera cam2" in ln]
+    assert "127.0.0.9" in line and "did not answer" in line
+    assert _clock_only([ln for ln in failed if ln != line]), failed
+    after = check["stdout"].split(line, 1)[1].splitlines()[1]
+    assert after.strip().startswith("what to do: check its power and cable"), after
+    assert re.search(r"^ok\s+camera cam1\b", check["stdout"], re.M)
+
+
+def test_a_software_triggered_session_is_complete_and_consistent(report):
+    cap = report["capture"]
+    assert cap["rc"] == 0, cap
+    n_steps = len(LEDS) * len(EXPOSURES_US)
+    assert cap["json"]["status"] == "complete" and cap["json"]["frames"] == n_steps * len(ADDRESSES), cap
+    assert report["validate"]["rc"] == 0, report["validate"]
+    assert report["manifest"]["plan"]["trigger_latency_us"] == LATENCY_US
+
+
+def test_every_stored_frame_was_fired_on_the_controllers_report_and_fits_its_window(report):
+    ok = [e for e in report["events"] if e.get("status") == "ok"]
+    assert ok
+    for e in ok:
+        st = e["software_trigger"]
+        assert st["rise_tick"] == e["mcu_start_tick"]
+        # The LED window the controller reported is the exposure plus the budget; the
+        # fall may come late by up to the main loop's 1 ms SysTick wake-up (main.c).
+        window_us = e["mcu_end_tick"] - e["mcu_start_tick"]
+        assert 0 <= window_us - (e["exposure_us"] + LATENCY_US) <= 1_000, e
+        # Fired after the controller said the LED was lit (host time, same clock) ...
+        assert st["fire_host_time"] >= st["report_host_time"]
+        # ... and early enough for the whole exposure under the LED.
+        assert st["fire_tick"] + e["exposure_us"] <= e["mcu_end_tick"]
+
+
+def test_the_capture_itself_takes_seconds(report):
+    # 2 passes at most of 6 steps at 83 ms plus the 150 ms lead, camera arming and
+    # the store: a few seconds.  The commands' wall time around it (interpreter
+    # start, imports, opening the rig) depends on the machine's load and is printed.
+    assert report["capture"]["json"]["wall_s"] < 20, report["capture"]
+    print(f"lab rig timings: check {report['check']['s']:.1f} s, capture command {report['capture']['s']:.1f} s "
+          f"(engine {report['capture']['json']['wall_s']:.1f} s), total {report['total_s']:.1f} s")
+
+
+if __name__ == "__main__" and sys.argv[1:2] == ["--inner"]:
+    print(json.dumps(_inner(pathlib.Path(sys.argv[2]))))
