@@ -20,7 +20,7 @@ from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError
 from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
-BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "fiber", "process", "rig", "session")
+BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "fiber", "firmware", "process", "rig", "session")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -16,7 +16,7 @@ from pathlib import Path
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import add_store_argument
 from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
-from dome_host.errors import DomeError, HardwareError
+from dome_host.errors import DomeError, HardwareError, ProtocolMismatch
 from dome_host.mcu.link import McuLink, shutdown_text
 from dome_host.protocol.dictionary import SCHEMA_HASH
 
@@ -42,10 +42,11 @@ def controller_checks(link) -> list[dict]:
     try:
         ident = link.identity or link.identify()
     except DomeError as err:
-        return [_check("controller", False, err.message, err.hint)]
+        return [_check("controller", False, err.message, err.hint + ("; dome firmware flash writes it over USB DFU"
+                                                                   if isinstance(err, ProtocolMismatch) else ""))]
     out.append(_check("controller", True, f"protocol v{ident.protocol_version}, reset cause {ident.reset_cause}"))
     out.append(_check("dictionary", ident.schema_hash == SCHEMA_HASH,
-                      f"schema {ident.schema_hash:08x} (host {SCHEMA_HASH:08x})", "flash matching firmware"))
+                      f"schema {ident.schema_hash:08x} (host {SCHEMA_HASH:08x})", "make firmware, then dome firmware flash"))
     status = link.status()
     latched = status["state"] == 2
     out.append(_check("safety", not latched,

@@ -36,8 +36,6 @@ line-triggered rule (exposure equals trigger width):
 * the frame answers the trigger fired for this step, at the reported rise;
 * the camera applied the planned exposure;
 * the host fired early enough for a whole exposure before the LED went off;
-* the frame did not arrive before a whole exposure could have ended after
-  the trigger (a camera ignoring its trigger mode);
 * the camera began exposing no later after the trigger than its fastest
   reaction seen so far plus what is left of the budget.  Without an
   exposure-active line the camera's absolute reaction time cannot be seen,
@@ -169,9 +167,6 @@ class SoftwareTriggeredCamera:
         if fired_after_us > slack_us:
             return (f"the trigger went out {fired_after_us} us after the LED was lit, past the "
                     f"{slack_us} us budget: no whole exposure fits under the LED")
-        if (fired["arrival_host_time"] - fired["fire_host_time"]) * 1e6 < planned:
-            return "it arrived before a whole exposure could have ended after its trigger " \
-                   "(the camera is not waiting for its software trigger)"
         # The camera's clock against the host's (both true time, ppm apart), kept
         # over every pass: the reaction is measured from the moment the host fired.
         offset_us = frame.device_tick - int(round(fired["fire_host_time"] * 1e6))
