@@ -1,0 +1,211 @@
+"""The lab rig's config file and ``dome rig check``: the docs' template, strictness, and what
+rig check says about a wrong serial path, a wrong schema hash and a missing camera.
+
+The schema-hash case needs a controller built from another ``commands.toml``;
+instead a small controller at the far end of a real pty answers ``identify``
+with another hash (the real McuLink, pyserial and rig check run on this side).
+The QEMU + fake GigE end-to-end test is tests/test_lab_rig_qemu.py.
+"""
+
+from __future__ import annotations
+
+import os
+import pathlib
+import re
+import threading
+import tomllib
+
+import pytest
+
+from dome_host.cli import build_parser, main
+from dome_host.errors import UsageError
+from dome_host.protocol import FrameDecoder, decode_command, encode_frame, encode_message
+from dome_host.protocol.dictionary import PROTOCOL_VERSION, SCHEMA_HASH
+from dome_host.rigs.lab_config import parse_lab_config
+from dome_host.rigs.providers import parse_options, rig_spec
+
+DOCS = pathlib.Path(__file__).resolve().parents[2] / "docs" / "hardware-backends.md"
+
+
+def template() -> str:
+    section = DOCS.read_text().split("## The lab rig (`rigs/lab.py`", 1)[1]
+    return re.search(r"```toml\n(.*?)```", section, re.S).group(1)
+
+
+def parse(text: str):
+    return parse_lab_config(tomllib.loads(text), pathlib.Path("lab.toml"))
+
+
+MINIMAL = """name = "t"
+[controller]
+link = "serial"
+device = "/dev/ttyACM0"
+[leds]
+channels = [0, 1]
+geometry = "calibration"
+[cameras.cam0]
+backend = "v4l2"
+device = "/dev/video0"
+width_px = 64
+height_px = 48
+trigger_line = 0
+trigger = "software"
+trigger_latency_us = 20000
+exposure_min_us = 100
+exposure_max_us = 50000
+"""
+
+
+def test_the_template_in_the_docs_parses_and_validates():
+    cfg = parse(template())
+    assert list(cfg.cameras) == ["cam00", "cam01"]
+    assert cfg.controller.link == "serial" and cfg.controller.baud == 1_000_000
+    assert {n: c.entry.trigger_line for n, c in cfg.cameras.items()} == {"cam00": 0, "cam01": 1}
+    assert cfg.cameras["cam00"].entry.option("address") == "192.168.10.100"
+    assert not cfg.software_triggered and cfg.trigger_latency_us == 0
+    assert cfg.interlocks.active_level == "low" and cfg.interlocks.estop_offset == 4
+    assert cfg.leds.channels == (0, 1, 2, 3, 4, 5) and cfg.geometry_path() is None
+    assert cfg.fiber.camera.trigger == "software" and cfg.fiber.setpoint_kpa == 5.0
+
+
+@pytest.mark.parametrize("table, where", [
+    ("", "top level"), ("[controller]", "controller"), ("[leds]", "leds"),
+    ("[cameras.cam0]", "cameras.cam0"),
+])
+def test_an_unknown_key_names_the_key_and_its_table(table, where):
+    lines = MINIMAL.splitlines()
+    at = lines.index(table) + 1 if table else 1
+    lines.insert(at, "bogus_us = 3")
+    with pytest.raises(UsageError) as err:
+        parse("\n".join(lines))
+    assert "unknown key 'bogus_us'" in err.value.message
+    assert (f"[{where}]" if table else "[]") in err.value.message
+
+
+@pytest.mark.parametrize("change, message", [
+    (("trigger = \"software\"", "trigger = \"line\""), "trigger_latency_us is only for trigger = \"software\""),
+    (("trigger_latency_us = 20000\n", ""), "missing trigger_latency_us"),
+    (("exposure_max_us = 50000", "exposure_max_us = 240000"), "exceeds the firmware's LED on-time cap"),
+    (("exposure_min_us = 100", "exposure_min_us = 60000"), "exposure_min_us 60000 is above exposure_max_us"),
+    (("channels = [0, 1]", "channels = [0, 150]"), "LED channel 150 is outside 0..149"),
+    (("channels = [0, 1]", "channels = [1, 1]"), "an LED channel is listed twice"),
+    (("link = \"serial\"", "link = \"usb\""), "link = 'usb' is not one of serial, hid, can"),
+    (("width_px = 64", "width_px = \"64\""), "width_px = '64' is not a int"),
+])
+def test_values_are_typed_and_bounded(change, message):
+    old, new = change
+    assert old in MINIMAL
+    with pytest.raises(UsageError, match=re.escape(message)):
+        parse(MINIMAL.replace(old, new))
+
+
+def test_a_rig_mixing_line_and_software_triggers_is_refused():
+    mixed = MINIMAL + """[cameras.cam1]
+backend = "v4l2"
+device = "/dev/video1"
+width_px = 64
+height_px = 48
+trigger_line = 1
+trigger = "line"
+exposure_min_us = 100
+exposure_max_us = 50000
+"""
+    with pytest.raises(UsageError, match="mixes trigger"):
+        parse(mixed)
+    with pytest.raises(UsageError, match="trigger_line 0 is also given to camera cam0"):
+        parse(mixed.replace("trigger_line = 1", "trigger_line = 0").replace('"line"', '"software"\n'
+              'trigger_latency_us = 1000'))
+
+
+def test_rig_config_selects_the_lab_provider_on_every_command_that_takes_sim():
+    parser = build_parser()
+    for argv in (["capture", "run", "--subject", "S0042"], ["doctor"], ["daemon", "serve"],
+                 ["fiber", "measure", "--session", "SESSION", "--site", "cheek"], ["session", "resume", "3f2a91c0"]):
+        try:
+            args = parser.parse_args([*argv, "--rig-config", "/etc/facedome/lab.toml"])
+        except SystemExit:
+            pytest.fail(f"dome {' '.join(argv)} does not take --rig-config")
+        assert rig_spec(args) == "lab"
+        assert parse_options(args.rig_opt) == {"config": "/etc/facedome/lab.toml"}
+    args = parser.parse_args(["capture", "run", "--subject", "S0042", "--sim", "--rig-config", "x.toml"])
+    with pytest.raises(UsageError, match="cannot go with --sim"):
+        rig_spec(args)
+
+
+def test_an_unreadable_rig_config_exits_2_naming_the_file(tmp_path, capsys):
+    rc = main(["rig", "check", "--config", str(tmp_path / "nope.toml")])
+    out = capsys.readouterr()
+    assert rc == 2 and "NO  config" in out.out and "nope.toml" in out.out
+
+
+def _rig(tmp_path, device: str) -> pathlib.Path:
+    path = tmp_path / "lab.toml"
+    path.write_text(MINIMAL.replace("/dev/ttyACM0", device).replace("/dev/video0", str(tmp_path / "video7")))
+    return path
+
+
+def _line(out: str, check: str) -> tuple[str, str]:
+    lines = out.splitlines()
+    i = next(i for i, ln in enumerate(lines) if re.match(rf"(ok |NO )\s*{re.escape(check)}\b", ln))
+    return lines[i], lines[i + 1] if i + 1 < len(lines) else ""
+
+
+def test_rig_check_names_a_wrong_serial_path_and_a_missing_camera(tmp_path, capsys):
+    rc = main(["rig", "check", "--config", str(_rig(tmp_path, str(tmp_path / "ttyACM9")))])
+    out = capsys.readouterr().out
+    assert rc == 10
+    line, todo = _line(out, "controller")
+    assert line.startswith("NO ") and "ttyACM9" in line
+    assert todo.strip().startswith("what to do: check the cable and power, and [controller] in")
+    line, todo = _line(out, "camera cam0")
+    assert line.startswith("NO ") and "video7" in line and "could not be opened" in line
+    assert "what to do: check the device node exists" in todo
+    assert _line(out, "config")[0].startswith("ok ")
+
+
+class PtyController(threading.Thread):
+    """The far end of a pty: answers identify with ``schema_hash``, everything else not at all."""
+
+    def __init__(self, schema_hash: int):
+        super().__init__(daemon=True)
+        self.master, self.slave = os.openpty()
+        self.path = os.ttyname(self.slave)
+        self.schema_hash = schema_hash
+        self.stopped = threading.Event()
+
+    def run(self) -> None:
+        decoder = FrameDecoder()
+        while not self.stopped.is_set():
+            try:
+                data = os.read(self.master, 256)
+            except OSError:
+                return
+            for frame in decoder.feed(data):
+                name, _ = decode_command(frame.payload)
+                if name != "identify":
+                    continue
+                reply = encode_message("identify_response", protocol_version=PROTOCOL_VERSION,
+                                       schema_hash=self.schema_hash, reset_cause=0, tick_hz=1_000_000,
+                                       max_steps=384, n_leds=150, n_triggers=16, max_led_on_us=250_000,
+                                       min_period_us=33_334, heartbeat_timeout_ms=1000)
+                os.write(self.master, encode_frame((frame.seq + 1) & 0xFF, reply))
+
+    def close(self) -> None:
+        self.stopped.set()
+        os.close(self.slave)
+        os.close(self.master)
+
+
+def test_rig_check_names_a_wrong_schema_hash_and_offers_the_flash(tmp_path, capsys):
+    controller = PtyController(SCHEMA_HASH ^ 0x00A5_5A00)
+    controller.start()
+    try:
+        rc = main(["rig", "check", "--config", str(_rig(tmp_path, controller.path))])
+    finally:
+        controller.close()
+    out = capsys.readouterr().out
+    assert rc == 10
+    assert _line(out, "controller")[0].startswith("ok ")
+    line, todo = _line(out, "schema hash")
+    assert line.startswith("NO ") and f"{SCHEMA_HASH ^ 0x00A55A00:#010x}" in line and f"{SCHEMA_HASH:#010x}" in line
+    assert "make firmware, then dome firmware flash" in todo
