@@ -24,8 +24,8 @@ from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError, StoreError, Ve
 from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
-BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "edit", "fiber", "process",
-                 "session", "stats")
+BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "edit", "fiber", "firmware",
+                 "process", "rig", "session", "stats")
 
 
 def build_parser() -> argparse.ArgumentParser:

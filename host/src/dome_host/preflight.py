@@ -17,7 +17,7 @@ from pathlib import Path
 
 from dome_host.catalog import Catalog
 from dome_host.errors import (EXIT_CAMERA, EXIT_DATA, EXIT_HARDWARE, EXIT_PROTOCOL, EXIT_SAFETY, EXIT_STORE,
-                              DomeError, HardwareError, UsageError)
+                              DomeError, HardwareError, ProtocolMismatch, UsageError)
 from dome_host.mcu.link import McuLink, shutdown_text
 from dome_host.protocol.dictionary import SCHEMA_HASH
 from dome_host.rigs.providers import open_rig
@@ -41,10 +41,12 @@ def controller_checks(link) -> list[dict]:
     try:
         ident = link.identity or link.identify()
     except DomeError as err:
-        return [_check("controller", False, err.message, err.hint)]
+        return [_check("controller", False, err.message, err.hint + (
+            "; dome firmware flash writes this host's image over USB DFU"
+            if isinstance(err, ProtocolMismatch) else ""))]
     out.append(_check("controller", True, f"protocol v{ident.protocol_version}, reset cause {ident.reset_cause}"))
     out.append(_check("dictionary", ident.schema_hash == SCHEMA_HASH,
-                      f"schema {ident.schema_hash:08x} (host {SCHEMA_HASH:08x})", "flash matching firmware"))
+                      f"schema {ident.schema_hash:08x} (host {SCHEMA_HASH:08x})", "make firmware, then dome firmware flash"))
     status = link.status()
     latched = status["state"] == 2
     out.append(_check("safety", not latched,
