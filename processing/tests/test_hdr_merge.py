@@ -93,3 +93,45 @@ def test_rejects_bad_exposure_lists():
         merge_hdr(np.zeros((2, 4, 4), np.uint16), [0.01], BLACK, SAT)
     with pytest.raises(ValueError):
         merge_hdr(np.zeros((2, 4, 4), np.uint16), [0.01, 0.0], BLACK, SAT)
+
+
+@pytest.mark.parametrize("case", ["linear", "per_channel", "grey_three_exposures", "response", "min_variance"])
+def test_kernel_equals_reference_formula(case):
+    """The one-pass numba kernel gives the plain NumPy formulas' result on random brackets.
+
+    Tolerance: the kernel sums in float32, the reference in float64 and rounds
+    to float32 at the end; a sum of <= 3 exact integer counts and of <= 3
+    times loses at most a few float32 ulps (2^-23 ~ 1.2e-7 each), so 1e-6
+    relative is a bound with margin (plus 1e-3 counts/s absolute where
+    positive and negative black-subtracted counts cancel to ~0); the NaN
+    pattern must be identical.
+    """
+    from skin_model.hdr.merge import merge_hdr_reference
+
+    rng = np.random.default_rng(7)
+    times, black, sat, kw = TIMES, BLACK, SAT, {}
+    shape = (2, 37, 53, 3)
+    if case == "per_channel":
+        black, sat = np.array([60, 64, 70]), np.array([4000, 4095, 3900])
+    elif case == "grey_three_exposures":
+        times, shape = np.array([0.001, 0.004, 0.02]), (3, 41, 29)
+    elif case == "response":
+        kw = {"response": np.cumsum(rng.uniform(0.5, 2.0, SAT + 1))}
+    elif case == "min_variance":
+        kw = {"read_noise": 3.0, "gain": 0.5}
+    frames = rng.integers(0, SAT + 1, shape).astype(np.uint16)
+    frames[0, :3] = SAT                         # saturated in the short exposure
+    frames[:, 3, :5] = BLACK                    # black in all
+    ours = merge_hdr(frames, times, black, sat, **kw)
+    ref = merge_hdr_reference(frames, times, black, sat, **kw)
+    assert ours.dtype == np.float32 and ours.shape == ref.shape
+    assert np.array_equal(np.isnan(ours), np.isnan(ref))
+    ok = np.isfinite(ref)
+    assert ok.mean() > 0.5
+    np.testing.assert_allclose(ours[ok], ref[ok], rtol=1e-6, atol=1e-3)
+
+
+def test_empty_frames_and_bad_per_channel_levels():
+    assert merge_hdr(np.zeros((2, 0, 4, 3), np.uint16), TIMES, BLACK, SAT).shape == (0, 4, 3)
+    with pytest.raises(ValueError, match="per channel"):
+        merge_hdr(np.zeros((2, 4, 4, 3), np.uint16), TIMES, np.array([1, 2]), SAT)
