@@ -23,7 +23,10 @@ Torrance-Sparrow and Blinn-Phong fits, photometric stereo per camera,
 micro-normals; then the uniform fits, model choice per region, neighbour
 filling, blended and Nehab-corrected normals, refined positions, the atlas
 and the 2048 x 2048 EXR maps.  The last line printed is a JSON object with
-per-stage seconds, the peak RSS and errors against the synthetic truth.
+per-stage ``seconds``, ``process_s`` (every stage after the lumitexel store
+is written), ``peak_rss_gb`` and the median ``errors`` against the synthetic
+truth (relative ``albedo``, ``rho_s``, ``m``; ``normal_deg`` of the
+corrected normals), so that speed and accuracy are read together.
 """
 
 from __future__ import annotations
@@ -32,6 +35,7 @@ import argparse
 import json
 import resource
 import shutil
+import sys
 import time
 from pathlib import Path
 
@@ -51,6 +55,8 @@ from skin_model.pipeline.process import _normals, select_models, uniform_fit
 from skin_model.pipeline.scaleout import map_chunks
 
 COS_80 = float(np.cos(np.radians(80.0)))
+# everything after the lumitexel store is written: what `dome process` costs on a captured face
+PROCESS_STAGES = ("chunk_stages_s", "uniform_and_selection_s", "normals_fill_positions_s", "maps_s")
 
 
 def peak_rss_gb() -> float:
@@ -89,7 +95,7 @@ def synthesise(store: LumitexelStore, mesh: Mesh, truth: dict, leds: np.ndarray,
         f = f * (np.clip(ci, 0, None) / np.where(seen, ci_m, 1.0))[..., None]
         f *= 1.0 + 0.02 * rng.standard_normal(f.shape)
         f[~seen] = np.nan
-        store.write_block(s, f.astype(np.float32), wi, wo)
+        store.write_block(s, f.astype(np.float32))
 
 
 def main() -> dict:
@@ -100,11 +106,18 @@ def main() -> dict:
     ap.add_argument("--uniform-lumitexels", type=int, default=4096)
     ap.add_argument("--map-size", type=int, default=2048)
     ap.add_argument("--keep", action="store_true", help="keep the lumitexel store afterwards")
+    ap.add_argument("--json", action="store_true",
+                    help="progress to stderr; stdout is only the result's JSON line")
     ap.add_argument("--normal-noise-deg", type=float, default=1.5,
                     help="per-axis tilt of the true normals from the mesh's (micro-geometry), degrees")
     args = ap.parse_args()
-    print("paper-scale run: lumitexels are SYNTHESISED directly (Eqs. 8, 10, 12), not rendered "
-          "from 4,800 frames and HDR-merged", flush=True)
+    out = sys.stderr if args.json else sys.stdout
+
+    def say(text: str) -> None:
+        print(text, file=out, flush=True)
+
+    say("paper-scale run: lumitexels are SYNTHESISED directly (Eqs. 8, 10, 12), not rendered "
+        "from 4,800 frames and HDR-merged")
     rng = np.random.default_rng(0)
     t, times = time.perf_counter(), {}
     g = head_geometry()
@@ -114,7 +127,7 @@ def main() -> dict:
     mesh = subdivide_to(mesh, args.vertices)
     times["subdivide_s"] = time.perf_counter() - t
     V = len(mesh.vertices)
-    print(f"mesh: {report.faces_in} triangles -> {V} vertices in {times['subdivide_s']:.1f} s", flush=True)
+    say(f"mesh: {report.faces_in} triangles -> {V} vertices in {times['subdivide_s']:.1f} s")
 
     rig = paper_rig(seed=0)
     leds = np.array([l.position_mm for l in rig.leds], float)
@@ -132,18 +145,18 @@ def main() -> dict:
         shutil.rmtree(store_path)
     t = time.perf_counter()
     store = LumitexelStore.create(store_path, mesh.vertices, n_mesh, [c.name for c in rig.cameras],
-                                  [l.channel for l in rig.leds], chunk_vertices=args.chunk_vertices)
+                                  [l.channel for l in rig.leds], cams, leds, chunk_vertices=args.chunk_vertices)
     synthesise(store, mesh, truth, leds, cams, rng, args.chunk_vertices)
     times["synthesise_store_s"] = time.perf_counter() - t
     samples = store.samples()
     disk_gb = sum(f.stat().st_size for f in store_path.rglob("*") if f.is_file()) / 1e9
-    print(f"store: {V} lumitexels, median {np.median(samples):.0f} samples, {disk_gb:.1f} GB on disk, "
-          f"{times['synthesise_store_s']:.0f} s; peak RSS {peak_rss_gb():.2f} GB", flush=True)
+    say(f"store: {V} lumitexels, median {np.median(samples):.0f} samples, {disk_gb:.1f} GB on disk, "
+        f"{times['synthesise_store_s']:.0f} s; peak RSS {peak_rss_gb():.2f} GB")
 
     t = time.perf_counter()
     k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
     r = map_chunks(store, {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)},
-                   progress=lambda d, n: print(f"  chunk {d}/{n}", flush=True) if d % 50 == 0 or d == n else None)
+                   progress=lambda d, n: say(f"  chunk {d}/{n}") if d % 50 == 0 or d == n else None)
     times["chunk_stages_s"] = time.perf_counter() - t
     times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
     t = time.perf_counter()
@@ -173,12 +186,13 @@ def main() -> dict:
         "samples_per_lumitexel_p95": float(np.percentile(samples, 95)),
         "store_gb_on_disk": disk_gb, "chunks": len(store.ranges()), "chunk_vertices": args.chunk_vertices,
         "seconds": times, "total_s": float(sum(v for k, v in times.items() if not k.startswith("in_chunks_"))),
+        "process_s": float(sum(times[k] for k in PROCESS_STAGES)),
         "peak_rss_gb": peak_rss_gb(),
-        "errors_vs_truth": {
-            "albedo_median_rel": rel(r["albedo"], truth["albedo"], r["usable"]),
-            "rho_s_median_rel": rel(r["ts_rho_s"], truth["rho_s"], ok),
-            "m_median_rel": rel(r["ts_shape"], truth["m"], ok),
-            "normal_corrected_deg_median": float(np.nanmedian(ang)),
+        "errors": {                              # medians against the synthetic truth
+            "albedo": rel(r["albedo"], truth["albedo"], r["usable"]),
+            "rho_s": rel(r["ts_rho_s"], truth["rho_s"], ok),
+            "m": rel(r["ts_shape"], truth["m"], ok),
+            "normal_deg": float(np.nanmedian(ang)),
         },
         "fitted_fraction": float(ok.mean()),
         "uniform_ts": {"rho_s": float(uniform.rho_s), "m": float(uniform.m)},

@@ -29,8 +29,10 @@ def synthetic_store(path, V=700, n_leds=20, chunk=128, seed=0):
          + torrance_sparrow(n[:, None, None], wi_k, wo_k, 0.5, 0.3))
     f = f * (1 + 0.01 * rng.normal(size=f.shape))
     f = np.where((ci > 0.05) & (co > 0.1), f, np.nan)
-    store = LumitexelStore.create(path, p, n, ["camA", "camB", "camC"], list(range(n_leds)), chunk_vertices=chunk)
-    store.write_block(0, np.repeat(f[..., None], 3, -1), wi, wo)
+    store = LumitexelStore.create(path, p, n, ["camA", "camB", "camC"], list(range(n_leds)), cams, leds,
+                                  chunk_vertices=chunk)
+    for s in range(0, V, chunk):                                               # blocks in vertex order
+        store.write_block(s, np.repeat(f[s:s + chunk, ..., None], 3, -1))
     return store, f
 
 
@@ -38,14 +40,44 @@ def test_store_round_trip_layout(tmp_path):
     store, f = synthetic_store(tmp_path / "lt.zarr")
     assert store.n_vertices == 700 and len(store.ranges()) == 6
     lt = store.read(128, 256)
-    assert lt.fr.shape == (128, 60, 3) and lt.slots[20] == ("camB", 0)
-    np.testing.assert_allclose(lt.fr[:, :, 0], f[128:256].reshape(128, 60).astype(np.float32))
-    assert np.array_equal(np.isnan(lt.wi[..., 0]), np.isnan(lt.fr[..., 0]))
+    dense = f[128:256].reshape(128, 60)
+    have = np.isfinite(dense)
+    assert np.array_equal(lt.counts, have.sum(1)) and len(lt.fr) == have.sum()
+    rows, slot = np.nonzero(have)                         # only the samples that exist, in slot order
+    np.testing.assert_array_equal(lt.fr[:, 0], dense[rows, slot].astype(np.float32))
+    np.testing.assert_array_equal(lt.camera, slot // 20)
+    assert store.slots[20] == ("camB", 0)
+    # directions recomputed from the stored geometry equal the synthesis's (float64 both)
+    p = np.asarray(store.group["vertices"][128:256])
+    leds = np.asarray(store.group["led_positions"][:])
+    np.testing.assert_allclose(lt.wi, unit(leds[slot % 20] - p[rows]), rtol=0, atol=1e-15)
     assert np.array_equal(store.samples(), np.sum(np.isfinite(f), axis=(1, 2)))
     with pytest.raises(ProcessingError, match="never overwritten"):
-        LumitexelStore.create(tmp_path / "lt.zarr", np.zeros((1, 3)), np.zeros((1, 3)), ["a"], [0])
+        LumitexelStore.create(tmp_path / "lt.zarr", np.zeros((1, 3)), np.zeros((1, 3)), ["a"], [0],
+                              np.zeros((1, 3)), np.ones((1, 3)))
     with pytest.raises(ProcessingError, match="not a lumitexel store"):
         LumitexelStore(tmp_path / "nothing.zarr")
+    with pytest.raises(ProcessingError, match="in order"):
+        store.write_block(0, np.repeat(f[:10, ..., None], 3, -1))
+
+
+def test_camera_at_a_time_staging_gives_the_block_layout(tmp_path):
+    """Assembly writes one camera for all vertices; the interleaved store equals the vertex-block one."""
+    blocks, f = synthetic_store(tmp_path / "a.zarr", V=300, chunk=64)
+    cams = np.asarray(blocks.group["camera_centers"][:])
+    leds = np.asarray(blocks.group["led_positions"][:])
+    staged = LumitexelStore.create(tmp_path / "b.zarr", np.asarray(blocks.group["vertices"][:]),
+                                   np.asarray(blocks.group["normals"][:]), blocks.cameras, blocks.leds,
+                                   cams, leds, chunk_vertices=64)
+    for c in (0, 1, 2):
+        staged.write_camera(c, np.repeat(f[:, c, :, None], 3, -1))
+    staged.finish_cameras()
+    a, b = blocks.read(0, 300), staged.read(0, 300)
+    np.testing.assert_array_equal(a.offsets, b.offsets)
+    np.testing.assert_array_equal(a.fr, b.fr)
+    np.testing.assert_array_equal(a.camera, b.camera)
+    np.testing.assert_array_equal(a.led, b.led)
+    assert "staging" not in staged.group
 
 
 def test_chunk_stage_recovers_the_synthetic_truth(tmp_path):

@@ -36,6 +36,15 @@ samples). Discarding more samples reduces the bias only slowly; callers with
 noisy data should expect ``alpha`` low by one to three noise standard
 deviations (tests/test_albedo.py measures it).
 
+Layout. The kernel (:func:`albedo_kernel`) visits only the samples that
+exist, in the ragged layout of :mod:`skin_model.pipeline.chunks` (per-vertex
+``offsets``, samples ``(S, ...)``), one lumitexel per numba thread
+iteration, and keeps the ``k_discard + 1`` smallest scores in a sorted
+buffer (one comparison per sample once it is full) instead of sorting.
+:func:`diffuse_albedo` takes the dense (V, K) arrays and packs their finite
+samples; :func:`diffuse_albedo_ragged` takes the ragged arrays directly, with a
+normal per *sample* (so a refit can use per-view micro-normals).
+
 References
 ----------
 .. [Weyrich 2006] T. Weyrich et al., "Analysis of Human Faces using a
@@ -44,9 +53,92 @@ References
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from .brdf.fresnel import ETA_SKIN, fresnel_transmittance
+import numpy as np
+from numba import njit, prange
+
+from .brdf.fresnel import ETA_SKIN, fresnel_scalar
+from .ragged import dense_to_ragged
+
+
+@njit(cache=True)
+def transmittance(c, eta):
+    """``Ft = 1 - F(c)`` for one cosine, clipped to [0, 1] as :func:`fresnel_transmittance` (numba)."""
+    return 1.0 - fresnel_scalar(min(max(c, 0.0), 1.0), eta)
+
+
+@njit(parallel=True, cache=True)
+def albedo_kernel(offsets, n, wi, wo, fr, eta, k_discard, grazing_penalty, cos_max, out):
+    """Eq. 9's stable minimum of every lumitexel, over its existing samples only.
+
+    Parameters
+    ----------
+    offsets : ndarray of shape (V + 1,) int64
+        Lumitexel ``v``'s samples are ``offsets[v]:offsets[v + 1]``.
+    n, wi, wo : ndarray of shape (S, 3) float64
+        Unit normal (per sample), light and view direction of each sample.
+    fr : ndarray of shape (S, C) float64
+        BRDF samples; a non-finite channel value is skipped.
+    eta, k_discard, grazing_penalty, cos_max : float, int, float, float
+        As :func:`diffuse_albedo` (``cos_max`` = cos of its ``max_angle_deg``, >= 1e-6).
+    out : ndarray of shape (V, C) float64, written; NaN where ``k_discard`` or fewer usable.
+    """
+    V = offsets.shape[0] - 1
+    C = fr.shape[1]
+    kk = k_discard + 1
+    for v in prange(V):
+        score = np.empty((C, kk))
+        ratio = np.empty((C, kk))
+        count = np.zeros(C, np.int64)
+        for j in range(offsets[v], offsets[v + 1]):
+            ci = n[j, 0] * wi[j, 0] + n[j, 1] * wi[j, 1] + n[j, 2] * wi[j, 2]
+            co = n[j, 0] * wo[j, 0] + n[j, 1] * wo[j, 1] + n[j, 2] * wo[j, 2]
+            c_min = min(ci, co)
+            if not c_min >= cos_max:                      # grazing (or NaN): not used
+                continue
+            ft = transmittance(ci, eta) * transmittance(co, eta)
+            pen = 1.0 + grazing_penalty * (1.0 / c_min - 1.0)
+            for c in range(C):
+                f = fr[j, c]
+                if not math.isfinite(f):
+                    continue
+                r = math.pi * f / ft                      # Weyrich 2006, Eq. 9
+                sc = r * pen
+                m = count[c]
+                if m < kk:
+                    pos = m
+                    count[c] = m + 1
+                elif sc < score[c, kk - 1]:
+                    pos = kk - 1
+                    count[c] = m + 1
+                else:
+                    count[c] = m + 1
+                    continue
+                while pos > 0 and score[c, pos - 1] > sc:  # insertion into the sorted buffer
+                    score[c, pos] = score[c, pos - 1]
+                    ratio[c, pos] = ratio[c, pos - 1]
+                    pos -= 1
+                score[c, pos] = sc
+                ratio[c, pos] = r
+        for c in range(C):
+            out[v, c] = ratio[c, kk - 1] if count[c] >= kk else np.nan
+
+
+def diffuse_albedo_ragged(offsets, n, wi, wo, fr, eta: float = ETA_SKIN, k_discard: int = 5,
+                          grazing_penalty: float = 0.1, max_angle_deg: float = 80.0) -> np.ndarray:
+    """Eq. 9 on ragged lumitexels: ``offsets`` (V + 1,), per-sample ``n``, ``wi``, ``wo`` (S, 3), ``fr`` (S, C).
+
+    Returns ``alpha`` (V, C) float64; see :func:`diffuse_albedo` for the parameters.
+    """
+    fr = np.asarray(fr, dtype=np.float64)
+    fr2 = fr[:, None] if fr.ndim == 1 else fr
+    out = np.empty((len(offsets) - 1, fr2.shape[1]))
+    albedo_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(n, np.float64),
+                  np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
+                  np.ascontiguousarray(fr2), float(eta), max(int(k_discard), 0), float(grazing_penalty),
+                  max(math.cos(math.radians(max_angle_deg)), 1e-6), out)
+    return out[:, 0] if fr.ndim == 1 else out
 
 
 def diffuse_albedo(n, wi, wo, fr, eta: float = ETA_SKIN, k_discard: int = 5,
@@ -77,31 +169,13 @@ def diffuse_albedo(n, wi, wo, fr, eta: float = ETA_SKIN, k_discard: int = 5,
         ``alpha``; NaN where a lumitexel (channel) has ``k_discard`` or fewer
         usable samples.
     """
-    n = np.asarray(n, dtype=np.float64)
+    fr = np.asarray(fr, dtype=np.float64)
     wi = np.asarray(wi, dtype=np.float64)
     wo = np.asarray(wo, dtype=np.float64)
-    fr = np.asarray(fr, dtype=np.float64)
     if fr.ndim not in (2, 3) or wi.shape[:2] != fr.shape[:2] or wo.shape != wi.shape:
         raise ValueError(f"need wi, wo of shape (V, K, 3) and fr of shape (V, K[, C]); "
                          f"got {wi.shape}, {wo.shape}, {fr.shape}")
     grey = fr.ndim == 2
-    if grey:
-        fr = fr[..., None]
-    cos_i = np.einsum("vkc,vc->vk", wi, n)
-    cos_o = np.einsum("vkc,vc->vk", wo, n)
-    cos_min = np.minimum(cos_i, cos_o)
-    ok_geom = cos_min >= max(np.cos(np.radians(max_angle_deg)), 1e-6)
-    ft = fresnel_transmittance(cos_i, eta) * fresnel_transmittance(cos_o, eta)
-    with np.errstate(invalid="ignore", divide="ignore"):
-        ratio = np.pi * fr / ft[..., None]  # Weyrich 2006, Eq. 9
-        penalty = 1.0 + grazing_penalty * (1.0 / cos_min - 1.0)
-    usable = ok_geom[..., None] & np.isfinite(fr)
-    score = np.where(usable, ratio * penalty[..., None], np.inf)
-    k = int(k_discard)
-    if k >= fr.shape[1]:
-        alpha = np.full((fr.shape[0], fr.shape[2]), np.nan)
-    else:
-        pick = np.argpartition(score, k, axis=1)[:, k : k + 1, :]
-        alpha = np.take_along_axis(ratio, pick, axis=1)[:, 0, :]
-        alpha = np.where(usable.sum(axis=1) > k, alpha, np.nan)
+    offsets, n_s, wi_s, wo_s, fr_s = dense_to_ragged(n, wi, wo, fr[..., None] if grey else fr)
+    alpha = diffuse_albedo_ragged(offsets, n_s, wi_s, wo_s, fr_s, eta, k_discard, grazing_penalty, max_angle_deg)
     return alpha[:, 0] if grey else alpha

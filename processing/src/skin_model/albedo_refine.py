@@ -19,6 +19,9 @@ lumitexels whose lobe fit succeeded are refined; the others keep Eq. 9's
 value.  ``dome process`` refines once by default; zero iterations is the
 paper's procedure exactly.
 
+The kernel (:func:`refine_kernel`) visits the ragged layout's existing
+samples only, with a normal per sample (see :mod:`skin_model.ragged`).
+
 References
 ----------
 .. [Weyrich 2006] T. Weyrich et al., ACM TOG 25(3), 2006, Eqs. 9, 10, 12.
@@ -26,14 +29,85 @@ References
 
 from __future__ import annotations
 
-import numpy as np
+import math
 
-from skin_model.brdf.fresnel import ETA_SKIN, fresnel_transmittance
-from skin_model.brdf.torrance_sparrow import torrance_sparrow
+import numpy as np
+from numba import njit, prange
+
+from skin_model.albedo import transmittance
+from skin_model.brdf.fresnel import ETA_SKIN
+from skin_model.brdf.geometry import local_cosines
+from skin_model.brdf.torrance_sparrow import ts_factors
+from skin_model.ragged import dense_to_ragged
 
 # samples whose modelled specular is below this share of the diffuse part vote on alpha
 MAX_SPECULAR_SHARE = 0.2
 MIN_VOTERS = 5
+
+
+@njit(parallel=True, cache=True)
+def refine_kernel(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta, out):
+    """Median of the per-sample diffuse estimates of every fitted lumitexel (Eqs. 9-10, 12).
+
+    Parameters
+    ----------
+    offsets : ndarray of shape (V + 1,) int64
+    n, wi, wo : ndarray of shape (S, 3) float64, per-sample normal and directions
+    fr : ndarray of shape (S, C) float64; a sample votes only if all channels are finite
+    albedo : ndarray of shape (V, C), Eq. 9's estimate
+    rho_s, m : ndarray of shape (V,), the Torrance-Sparrow lobe per lumitexel
+    fitted : ndarray of shape (V,) bool
+    eta : float
+    out : ndarray of shape (V, C), written: the refined albedo, or ``albedo`` where not refined
+    """
+    V = offsets.shape[0] - 1
+    C = fr.shape[1]
+    for v in prange(V):
+        for c in range(C):
+            out[v, c] = albedo[v, c]
+        ok = fitted[v]
+        a_min = np.inf
+        for c in range(C):
+            ok = ok and math.isfinite(albedo[v, c])
+            a_min = min(a_min, albedo[v, c])
+        if not ok:
+            continue
+        s, e = offsets[v], offsets[v + 1]
+        est = np.empty((C, e - s))
+        voters = 0
+        m2 = m[v] * m[v]
+        for j in range(s, e):
+            good = True
+            for c in range(C):
+                good = good and math.isfinite(fr[j, c])
+            if not good:
+                continue
+            ci, co, cd, ch = local_cosines(n[j, 0], n[j, 1], n[j, 2], wi[j, 0], wi[j, 1], wi[j, 2],
+                                           wo[j, 0], wo[j, 1], wo[j, 2])
+            if not (ci > 0.0 and co > 0.0):
+                continue
+            p, t = ts_factors(ci, co, cd, ch, eta)
+            spec = rho_s[v] * p * math.exp(-t / m2) / m2 if p != 0.0 else 0.0      # Eq. 12
+            ft = transmittance(ci, eta) * transmittance(co, eta)
+            if not spec < MAX_SPECULAR_SHARE * a_min / math.pi * ft:
+                continue
+            for c in range(C):
+                est[c, voters] = math.pi * (fr[j, c] - spec) / ft                   # Eqs. 9-10
+            voters += 1
+        if voters >= MIN_VOTERS:
+            for c in range(C):
+                out[v, c] = np.median(est[c, :voters])
+
+
+def refine_albedo_ragged(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta: float = ETA_SKIN) -> np.ndarray:
+    """:func:`refine_albedo` on ragged lumitexels (``offsets`` (V + 1,), per-sample ``n``/``wi``/``wo`` (S, 3), ``fr`` (S, C))."""
+    out = np.empty(np.shape(albedo))
+    refine_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(n, np.float64),
+                  np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
+                  np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(albedo, np.float64),
+                  np.ascontiguousarray(rho_s, np.float64), np.ascontiguousarray(m, np.float64),
+                  np.ascontiguousarray(fitted, np.bool_), float(eta), out)
+    return out
 
 
 def refine_albedo(n, wi, wo, fr, albedo, rho_s, m, fitted, eta: float = ETA_SKIN) -> np.ndarray:
@@ -48,26 +122,5 @@ def refine_albedo(n, wi, wo, fr, albedo, rho_s, m, fitted, eta: float = ETA_SKIN
     rho_s, m : ndarray of shape (V,), the lobe per lumitexel
     fitted : ndarray of bool, shape (V,), lumitexels whose lobe fit succeeded
     """
-    out = np.array(albedo, dtype=np.float64, copy=True)
-    idx = np.nonzero(fitted & np.all(np.isfinite(albedo), axis=1))[0]
-    if idx.size == 0:
-        return out
-    nn = n[idx][:, None, :]
-    wi_v, wo_v, fr_v = wi[idx], wo[idx], fr[idx]
-    ok = np.all(np.isfinite(fr_v), axis=-1) & np.all(np.isfinite(wi_v), axis=-1)
-    wi_s = np.where(ok[..., None], wi_v, nn)
-    wo_s = np.where(ok[..., None], wo_v, nn)
-    spec = torrance_sparrow(nn, wi_s, wo_s, rho_s[idx][:, None], m[idx][:, None], eta)   # Eq. 12
-    cos_i = np.sum(nn * wi_s, axis=-1)
-    cos_o = np.sum(nn * wo_s, axis=-1)
-    ft = fresnel_transmittance(cos_i, eta) * fresnel_transmittance(cos_o, eta)
-    diffuse_model = out[idx][:, None, :] / np.pi * ft[..., None]
-    voter = ok & (cos_i > 0) & (cos_o > 0) & (spec < MAX_SPECULAR_SHARE * diffuse_model.min(axis=-1))
-    with np.errstate(invalid="ignore", divide="ignore"):
-        alpha_k = np.pi * (fr_v - spec[..., None]) / ft[..., None]                        # Eqs. 9-10
-    alpha_k = np.where(voter[..., None], alpha_k, np.nan)
-    enough = voter.sum(axis=1) >= MIN_VOTERS
-    with np.errstate(all="ignore"):
-        med = np.nanmedian(np.where(enough[:, None, None], alpha_k, np.nan), axis=1)
-    out[idx[enough]] = med[enough]
-    return out
+    offsets, n_s, wi_s, wo_s, fr_s = dense_to_ragged(n, wi, wo, fr)
+    return refine_albedo_ragged(offsets, n_s, wi_s, wo_s, fr_s, albedo, rho_s, m, fitted, eta)

@@ -28,6 +28,7 @@ import math
 
 import numpy as np
 from ..brdf.fresnel import ETA_SKIN
+from ..ragged import dense_to_ragged
 from . import kernels
 from .result import BrdfFit, FitStatus
 
@@ -99,15 +100,54 @@ def fit_brdf(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SK
         at the optimum), ``status`` (:class:`FitStatus`), ``n_samples``.
     """
     n, wi, wo, fs, code, x_lo, x_hi, cos_max = _inputs(n, wi, wo, fs, model, bounds, max_angle_deg)
+    offsets, n_s, wi_s, wo_s, fs_s = dense_to_ragged(n, wi, wo, fs)
+    return fit_brdf_ragged(offsets, n_s, wi_s, wo_s, fs_s, model, eta, max_angle_deg=max_angle_deg, bounds=bounds,
+                           min_samples=min_samples, min_explained=min_explained, n_grid=n_grid, xtol=xtol)
+
+
+def fit_brdf_ragged(offsets, n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SKIN, *,
+                    max_angle_deg: float = 80.0, bounds=None, min_samples: int = 20,
+                    min_explained: float = 0.05, n_grid: int = 8, xtol: float = 1e-4) -> BrdfFit:
+    """:func:`fit_brdf` on ragged lumitexels (only the samples that exist).
+
+    Parameters
+    ----------
+    offsets : array_like of shape (V + 1,)
+        Lumitexel ``i``'s samples are ``offsets[i]:offsets[i + 1]``.
+    n : array_like of shape (S, 3)
+        Unit normal of each *sample*: the lumitexel's normal repeated, or a
+        per-view micro-normal per sample.
+    wi, wo : array_like of shape (S, 3)
+    fs : array_like of shape (S,)
+        Grey specular samples (Eq. 10); non-finite ones are skipped.
+    model, eta, max_angle_deg, bounds, min_samples, min_explained, n_grid, xtol
+        As :func:`fit_brdf`.
+
+    Returns
+    -------
+    BrdfFit
+        Arrays of shape (V,).
+    """
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {sorted(MODELS)}, got {model!r}")
     if n_grid < 3:
         raise ValueError(f"n_grid must be at least 3, got {n_grid}")
-    n_vert = fs.shape[0]
+    lo, hi = DEFAULT_BOUNDS[model] if bounds is None else bounds
+    if not 0.0 < lo < hi:
+        raise ValueError(f"bounds must satisfy 0 < low < high, got {(lo, hi)}")
+    if not 0.0 <= max_angle_deg < 90.0:
+        raise ValueError(f"max_angle_deg must be in [0, 90), got {max_angle_deg}")
+    offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    n_vert = len(offsets) - 1
     rho_s = np.empty(n_vert)
     shape = np.empty(n_vert)
     rms = np.empty(n_vert)
     status = np.empty(n_vert, dtype=np.int8)
     n_used = np.empty(n_vert, dtype=np.int32)
-    kernels.fit_lumitexels(code, n, wi, wo, fs, float(eta), cos_max, x_lo, x_hi, int(n_grid),
+    kernels.fit_lumitexels(MODELS[model], offsets, np.ascontiguousarray(n, np.float64),
+                           np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
+                           np.ascontiguousarray(fs, np.float64), float(eta),
+                           math.cos(math.radians(max_angle_deg)), math.log(lo), math.log(hi), int(n_grid),
                            float(xtol), int(max(min_samples, 1)), float(min_explained),
                            rho_s, shape, rms, status, n_used)
     return BrdfFit(model, rho_s, shape, rms, status, n_used)

@@ -225,23 +225,54 @@ def search(model, u, v, q, count, x_lo, x_hi, n_grid, xtol):
     return x, s_ya, s_aa, at_bound
 
 
+@njit(cache=True)
+def sample_terms_flat(model, n, wi, wo, k, eta, cos_max):
+    """:func:`sample_terms` of ragged sample ``k``: ``n``, ``wi``, ``wo`` of shape (S, 3)."""
+    cos_i, cos_o, cos_d, cos_h = local_cosines(n[k, 0], n[k, 1], n[k, 2], wi[k, 0], wi[k, 1],
+                                               wi[k, 2], wo[k, 0], wo[k, 1], wo[k, 2])
+    if cos_i < cos_max or cos_o < cos_max:  # Weyrich 2006, Eq. 14: w = 0 beyond the cut-off
+        return 0.0, 0.0, cos_i
+    if model == MODEL_TS:
+        p, t = ts_factors(cos_i, cos_o, cos_d, cos_h, eta)  # Eqs. 12-13
+        return p * cos_i, t, cos_i
+    q = bp_exponent_base(cos_i, cos_o, cos_d)  # Eq. 11
+    return cos_i / (2.0 * math.pi), q, cos_i
+
+
 @njit(parallel=True, cache=True)
-def fit_lumitexels(model, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_grid, xtol,
+def fit_lumitexels(model, offsets, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_grid, xtol,
                    min_samples, min_explained, rho_s, shape, rms, status, n_used):
-    """Fit every lumitexel in parallel; writes the five output arrays of shape (V,)."""
-    n_vert, n_samp = fs.shape
+    """Fit every ragged lumitexel in parallel; writes the five output arrays of shape (V,).
+
+    Parameters
+    ----------
+    model : int, :data:`MODEL_TS` or :data:`MODEL_BP`
+    offsets : ndarray of shape (V + 1,) int64, lumitexel ``i``'s samples ``offsets[i]:offsets[i + 1]``
+    n, wi, wo : ndarray of shape (S, 3) float64
+        Normal *per sample* (a lumitexel's normal repeated, or per-view
+        micro-normals), light and view directions.
+    fs : ndarray of shape (S,) float64, grey specular samples (Eq. 10); non-finite ones are skipped
+    eta, cos_max, x_lo, x_hi, n_grid, xtol, min_samples, min_explained
+        As :func:`skin_model.fit.fit_brdf` (``x`` = log m or log n bounds).
+    rho_s, shape, rms : ndarray of shape (V,) float64, written
+    status : ndarray of shape (V,) int8, written (:class:`FitStatus`)
+    n_used : ndarray of shape (V,) int32, written
+    """
+    n_vert = offsets.shape[0] - 1
     for i in prange(n_vert):
+        s0 = offsets[i]
+        n_samp = offsets[i + 1] - s0
         u = np.empty(n_samp)
         v = np.empty(n_samp)
         q = np.empty(n_samp)
         count = 0
         s_yy = 0.0
         q_min = np.inf
-        for k in range(n_samp):
-            f_k = fs[i, k]
+        for k in range(s0, s0 + n_samp):
+            f_k = fs[k]
             if not math.isfinite(f_k):
                 continue  # missing sample
-            a_k, q_k, cos_i = sample_terms(model, n, wi, wo, i, k, eta, cos_max)
+            a_k, q_k, cos_i = sample_terms_flat(model, n, wi, wo, k, eta, cos_max)
             if a_k <= 0.0:
                 continue
             y_k = f_k * cos_i  # Weyrich 2006, Eq. 14: residual on fs cos(theta_i)

@@ -9,7 +9,8 @@ lights near the normal), else over ``f_r``.  A view whose brightest sample's
 half-vector lies more than ``max_deg`` from the diffuse normal saw no
 highlight at that vertex (the lights near the mirror direction were
 shadowed or missing); its micro-normal falls back to the diffuse normal and
-is flagged.
+is flagged.  The kernel (:func:`micro_kernel`) visits the ragged layout's
+existing samples only.
 
 References
 ----------
@@ -20,9 +21,71 @@ References
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
+from numba import njit, prange
 
 from skin_model.normals.smooth import normalize
+
+
+@njit(parallel=True, cache=True)
+def micro_kernel(offsets, camera, n_cameras, wi, wo, values, diffuse_normals, cos_max, out, hit):
+    """Brightest sample's half-vector per ragged lumitexel and camera (Sec. 5.1).
+
+    Parameters
+    ----------
+    offsets : ndarray of shape (V + 1,) int64
+    camera : ndarray of shape (S,) int64, non-decreasing within a vertex
+    n_cameras : int
+    wi, wo : ndarray of shape (S, 3)
+    values : ndarray of shape (S,), grey ``f_s`` (or ``f_r``); non-finite ones are skipped
+    diffuse_normals : ndarray of shape (V, 3)
+    cos_max : float, cosine of the largest accepted micro/diffuse angle
+    out : ndarray of shape (V, C, 3), written where the camera has a finite sample (NaN left elsewhere)
+    hit : ndarray of shape (V, C) bool, written
+    """
+    V = offsets.shape[0] - 1
+    for v in prange(V):
+        j = offsets[v]
+        e_v = offsets[v + 1]
+        for c in range(n_cameras):
+            best = -1
+            b_val = -np.inf
+            while j < e_v and camera[j] == c:
+                if math.isfinite(values[j]) and (best < 0 or values[j] > b_val):
+                    best = j
+                    b_val = values[j]
+                j += 1
+            if best < 0:
+                continue
+            h0 = wi[best, 0] + wo[best, 0]                # Weyrich 2006, Sec. 5.1: half-way vector
+            h1 = wi[best, 1] + wo[best, 1]
+            h2 = wi[best, 2] + wo[best, 2]
+            hn = math.sqrt(h0 * h0 + h1 * h1 + h2 * h2)
+            if hn > 0.0:
+                h0, h1, h2 = h0 / hn, h1 / hn, h2 / hn
+            d = diffuse_normals[v]
+            if hn > 0.0 and h0 * d[0] + h1 * d[1] + h2 * d[2] >= cos_max:
+                out[v, c, 0], out[v, c, 1], out[v, c, 2] = h0, h1, h2
+                hit[v, c] = True
+            else:
+                out[v, c, :] = d
+                hit[v, c] = False
+
+
+def micro_normals_ragged(offsets, camera, n_cameras: int, wi, wo, values, diffuse_normals, max_deg: float = 35.0):
+    """:func:`micro_normals` on ragged lumitexels (``camera`` (S,) per sample, ``values`` (S,) or (S, C))."""
+    vals = np.asarray(values, dtype=np.float64)
+    grey = vals.mean(axis=-1) if vals.ndim == 2 else vals
+    V, C = len(offsets) - 1, int(n_cameras)
+    out = np.full((V, C, 3), np.nan)
+    hit = np.zeros((V, C), bool)
+    micro_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(camera, np.int64), C,
+                 np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
+                 np.ascontiguousarray(grey), np.ascontiguousarray(diffuse_normals, np.float64),
+                 float(np.cos(np.radians(max_deg))), out, hit)
+    return out, hit
 
 
 def micro_normals(wi: np.ndarray, wo: np.ndarray, values: np.ndarray, cam_start: np.ndarray,
@@ -50,23 +113,15 @@ def micro_normals(wi: np.ndarray, wo: np.ndarray, values: np.ndarray, cam_start:
     """
     vals = np.asarray(values, dtype=np.float64)
     grey = vals.mean(axis=-1) if vals.ndim == 3 else vals
-    V, C = len(grey), len(cam_start) - 1
-    out = np.full((V, C, 3), np.nan)
-    hit = np.zeros((V, C), bool)
-    cos_max = np.cos(np.radians(max_deg))
-    rows = np.arange(V)
-    for c in range(C):
-        s, e = int(cam_start[c]), int(cam_start[c + 1])
-        g = np.where(np.isfinite(grey[:, s:e]), grey[:, s:e], -np.inf)
-        k = s + np.argmax(g, axis=1)
-        seen = np.isfinite(g.max(axis=1))
-        h = normalize(wi[rows, k] + wo[rows, k])            # Weyrich 2006, Sec. 5.1: half-way vector
-        ok = seen & (np.einsum("vj,vj->v", np.nan_to_num(h), np.nan_to_num(diffuse_normals)) >= cos_max)
-        out[ok, c] = h[ok]
-        fallback = seen & ~ok
-        out[fallback, c] = diffuse_normals[fallback]
-        hit[:, c] = ok
-    return out, hit
+    have = np.isfinite(grey)
+    rows, cols = np.nonzero(have)
+    offsets = np.zeros(len(grey) + 1, np.int64)
+    np.cumsum(have.sum(axis=1), out=offsets[1:])
+    cam_start = np.asarray(cam_start, dtype=np.int64)
+    camera = np.searchsorted(cam_start, cols, side="right") - 1
+    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
+    return micro_normals_ragged(offsets, camera, len(cam_start) - 1, wi[rows, cols], wo[rows, cols],
+                                grey[rows, cols], diffuse_normals, max_deg)
 
 
 def blend_micro_normals(micro: np.ndarray, weights: np.ndarray) -> np.ndarray:

@@ -171,21 +171,39 @@ def _ps_one(n_mesh, nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, mi
 
 
 @njit(parallel=True, cache=True)
-def _ps_kernel(n, wi, wo, fr, cam_start, eta, trim_low, trim_high, n_iter, min_samples, cos_h_max,
-               cos_max, n_outer, out_n, out_a, out_view, out_rms, out_used):
+def ps_kernel(offsets, camera, n_cameras, n, wi, wo, fr, eta, trim_low, trim_high, n_iter, min_samples,
+              cos_h_max, cos_max, n_outer, out_n, out_a, out_view, out_rms, out_used):
+    """Robust photometric stereo of every ragged lumitexel and camera, in parallel over vertices.
+
+    Parameters
+    ----------
+    offsets : ndarray of shape (V + 1,) int64, vertex ``v``'s samples ``offsets[v]:offsets[v + 1]``
+    camera : ndarray of shape (S,) int64, each sample's camera, non-decreasing within a vertex
+    n_cameras : int
+    n : ndarray of shape (V, 3), mesh normals (Eq. 8's irradiance and the first ``Ft``)
+    wi, wo : ndarray of shape (S, 3)
+    fr : ndarray of shape (S,), grey samples; non-finite ones are skipped
+    eta, trim_low, trim_high, n_iter, min_samples, cos_h_max, cos_max, n_outer
+        As :func:`photometric_normals` (cosines of its angles).
+    out_n, out_view : ndarray of shape (V, C, 3); out_a, out_rms : (V, C); out_used : (V, C) int32
+        Written where a camera gives a normal (``out_view`` wherever it has a sample).
+    """
     V = n.shape[0]
-    C = cam_start.shape[0] - 1
     for v in prange(V):
         res = np.zeros(2)
-        for c in range(C):
-            s, e = cam_start[c], cam_start[c + 1]
-            for k in range(s, e):
-                if np.isfinite(wo[v, k, 0]):
-                    out_view[v, c, :] = wo[v, k, :]
-                    break
+        j = offsets[v]
+        e_v = offsets[v + 1]
+        for c in range(n_cameras):
+            s = j
+            while j < e_v and camera[j] == c:
+                j += 1
+            e = j
+            if e == s:
+                continue
+            out_view[v, c, :] = wo[s, :]
             nref = n[v].copy()
             for outer in range(n_outer):                       # re-take Ft and cones at the estimate
-                g = _ps_one(n[v], nref, wi[v], wo[v], fr[v], s, e, eta, trim_low, trim_high, n_iter,
+                g = _ps_one(n[v], nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter,
                             min_samples, cos_h_max, cos_max, res)
                 norm = np.sqrt(_dot(g, g))
                 if not (np.isfinite(norm) and norm > 0.0):
@@ -249,17 +267,53 @@ def photometric_normals(n, wi, wo, fr, cam_start, eta: float = ETA_SKIN, trim_lo
     """
     fr = np.asarray(fr, dtype=np.float64)
     grey = fr.mean(axis=-1) if fr.ndim == 3 else fr
+    cam_start = np.asarray(cam_start, dtype=np.int64)
+    have = np.isfinite(grey) & np.all(np.isfinite(np.asarray(wi, dtype=np.float64)), axis=-1)
+    rows, cols = np.nonzero(have)
+    offsets = np.zeros(len(grey) + 1, np.int64)
+    np.cumsum(have.sum(axis=1), out=offsets[1:])
+    camera = np.searchsorted(cam_start, cols, side="right") - 1
+    wi, wo = np.asarray(wi, dtype=np.float64), np.asarray(wo, dtype=np.float64)
+    return photometric_normals_ragged(offsets, camera, len(cam_start) - 1, n, wi[rows, cols], wo[rows, cols],
+                                      grey[rows, cols], eta, trim_low, trim_high, n_iter, min_samples,
+                                      highlight_deg, max_angle_deg, n_outer)
+
+
+def photometric_normals_ragged(offsets, camera, n_cameras: int, n, wi, wo, fr, eta: float = ETA_SKIN,
+                               trim_low: float = 0.1, trim_high: float = 0.2, n_iter: int = 3,
+                               min_samples: int = 6, highlight_deg: float = 30.0,
+                               max_angle_deg: float = 80.0, n_outer: int = 3) -> PhotometricNormals:
+    """:func:`photometric_normals` on ragged lumitexels.
+
+    Parameters
+    ----------
+    offsets : array_like of shape (V + 1,)
+    camera : array_like of shape (S,)
+        Camera index of each sample, non-decreasing within a vertex (slot order).
+    n_cameras : int
+    n : array_like of shape (V, 3)
+        Mesh normals.
+    wi, wo : array_like of shape (S, 3)
+    fr : array_like of shape (S,) or (S, C)
+        Samples of Eq. 8; colour is averaged to grey.
+    eta, trim_low, trim_high, n_iter, min_samples, highlight_deg, max_angle_deg, n_outer
+        As :func:`photometric_normals`.
+
+    Returns
+    -------
+    PhotometricNormals
+    """
+    fr = np.asarray(fr, dtype=np.float64)
+    grey = fr.mean(axis=-1) if fr.ndim == 2 else fr
     n = np.ascontiguousarray(n, dtype=np.float64)
-    wi = np.ascontiguousarray(wi, dtype=np.float64)
-    wo = np.ascontiguousarray(wo, dtype=np.float64)
-    cam_start = np.ascontiguousarray(cam_start, dtype=np.int64)
-    V, C = len(n), len(cam_start) - 1
+    V, C = len(n), int(n_cameras)
     out = PhotometricNormals(np.full((V, C, 3), np.nan), np.full((V, C), np.nan),
                              np.full((V, C, 3), np.nan), np.full((V, C), np.nan),
                              np.zeros((V, C), np.int32))
-    _ps_kernel(n, wi, wo, np.ascontiguousarray(grey), cam_start, float(eta), float(trim_low),
-               float(trim_high), int(n_iter), int(min_samples),
-               float(np.cos(np.radians(highlight_deg))) if highlight_deg > 0 else 2.0,
-               float(np.cos(np.radians(max_angle_deg))), int(max(n_outer, 1)), out.normals, out.albedo, out.view,
-               out.rms, out.used)
+    ps_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(camera, np.int64), C, n,
+              np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
+              np.ascontiguousarray(grey), float(eta), float(trim_low), float(trim_high), int(n_iter),
+              int(min_samples), float(np.cos(np.radians(highlight_deg))) if highlight_deg > 0 else 2.0,
+              float(np.cos(np.radians(max_angle_deg))), int(max(n_outer, 1)), out.normals, out.albedo,
+              out.view, out.rms, out.used)
     return out

@@ -1,31 +1,35 @@
-"""Chunked lumitexel storage: a face's BRDF samples in Zarr, in chunks of vertices.
+"""Chunked lumitexel storage: only the samples that exist, in Zarr, read in chunks of vertices.
 
-A paper-scale face has 800k lumitexels of ~900 samples from 16 cameras x 150
-LEDs, 3 colour channels: several GB even in float32, more than a stage
-should hold at once.  The samples are stored factored by what they depend on
-(Weyrich 2006, Sec. 5, Eq. 8):
+A paper-scale face has 800k lumitexels of a median ~760 samples out of
+16 cameras x 150 LEDs = 2,400 slots: ~70 % of the slots are empty.  The
+store is *ragged* (CSR): every sample that exists is stored once, vertex
+after vertex, and each vertex's samples in slot order (camera-major, then
+LED), so a chunk's read, memory and every kernel scale with the real sample
+count (Weyrich 2006, Sec. 5, Eq. 8):
 
-``fr`` (V, C, L, 3) float32
-    BRDF sample per vertex, camera, LED and colour; NaN = no sample (not
-    seen, shadowed, no usable HDR exposure).  Chunks are
-    ``(chunk_vertices, 1, L, 3)``: one camera's block of a vertex chunk,
-    so lumitexel assembly writes one camera at a time and a stage reads one
-    vertex chunk.
-``wi`` (V, L, 3) float32
-    Unit direction to each LED (independent of the camera).
-``wo`` (V, C, 3) float32
-    Unit direction to each camera (independent of the LED).
+``offsets`` (V + 1,) int64
+    Vertex ``v``'s samples are ``offsets[v]:offsets[v + 1]``.
+``fr`` (S, 3) float32
+    BRDF sample per colour channel, all finite.  float32 holds 7 digits,
+    far below the ~2 % noise of a measured sample.
+``slot`` (S,) int16
+    ``camera * L + led`` of each sample.
+``camera_centers`` (C, 3), ``led_positions`` (L, 3) float64 mm
+    The geometry the directions are recomputed from, exactly as the
+    assembly computed Eq. 8: ``wi = unit(led - x)``, ``wo = unit(camera - x)``
+    (float64, so no direction error at all: 14 bytes a sample on disk
+    instead of the 36 that two float32 directions and the dense slots took).
 ``normals``, ``vertices`` (V, 3) float64
     The mesh normals used for the irradiance of Eq. 8, and positions.
-``samples`` (V,) int32
-    Samples per lumitexel, kept up to date by the writers.
 
-Group attributes: ``cameras``, ``leds``, ``chunk_vertices``,
-``hdr_unusable`` (per ``"camera/led"``).  Slot ``k`` of a lumitexel is
-camera ``k // L``, LED ``k % L`` (camera-major, as
-:func:`skin_model.pipeline.lumitexels.build_lumitexels`).  Zarr's default
-Zstandard codec compresses the NaN runs of unseen cameras to almost
-nothing.
+Group attributes: ``cameras``, ``leds``, ``chunk_vertices`` (vertices per
+read chunk), ``hdr_unusable`` (per ``"camera/led"``), ``layout``.
+
+Writing.  :meth:`LumitexelStore.write_block` appends whole vertex blocks
+in order (the synthetic bench); lumitexel assembly from frames produces one
+camera at a time for all vertices, so :meth:`~LumitexelStore.write_camera`
+stages each camera's samples and :meth:`~LumitexelStore.finish_cameras`
+interleaves them into the vertex-major layout, chunk by chunk.
 
 References
 ----------
@@ -36,17 +40,75 @@ References
 
 from __future__ import annotations
 
+from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
 import zarr
 
 from skin_model.errors import ProcessingError
-from skin_model.pipeline.lumitexels import Lumitexels
+
+LAYOUT = "ragged: fr[offsets[v]:offsets[v+1], rgb], slot = camera * L + led"
+SAMPLE_CHUNK = 1 << 20          # samples per Zarr chunk (12 MB of fr)
+
+
+def _unit(x: np.ndarray) -> np.ndarray:
+    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+
+
+@dataclass
+class RaggedLumitexels:
+    """The samples of ``n`` consecutive vertices, ``S`` in all, in the kernels' layout.
+
+    Attributes
+    ----------
+    offsets : ndarray of shape (n + 1,) int64
+        Vertex ``i``'s samples are ``offsets[i]:offsets[i + 1]`` (from 0).
+    fr : ndarray of shape (S, 3) float64
+        BRDF samples (Eq. 8), all finite.
+    wi, wo : ndarray of shape (S, 3) float64
+        Unit light and view directions of each sample.
+    camera, led : ndarray of shape (S,) int64
+        Camera and LED index of each sample (slot order within a vertex).
+    normals, vertices : ndarray of shape (n, 3) float64
+    """
+
+    offsets: np.ndarray
+    fr: np.ndarray
+    wi: np.ndarray
+    wo: np.ndarray
+    camera: np.ndarray
+    led: np.ndarray
+    normals: np.ndarray
+    vertices: np.ndarray
+
+    @property
+    def counts(self) -> np.ndarray:
+        """Samples (n,) per vertex."""
+        return np.diff(self.offsets)
+
+    @property
+    def vertex_of_sample(self) -> np.ndarray:
+        """Index (S,) of each sample's vertex."""
+        return np.repeat(np.arange(len(self.offsets) - 1), self.counts)
+
+    def sample_normals(self, normals: np.ndarray | None = None) -> np.ndarray:
+        """Per-sample copy (S, 3) of per-vertex normals (default: the mesh normals)."""
+        return np.repeat(self.normals if normals is None else normals, self.counts, axis=0)
+
+
+def ragged_from_dense(fr: np.ndarray):
+    """``(offsets (n + 1,), slot (S,), fr (S, ch))`` of the finite samples of ``fr`` (n, K, ch)."""
+    fr = np.asarray(fr)
+    have = np.all(np.isfinite(fr), axis=-1)
+    rows, slot = np.nonzero(have)
+    offsets = np.zeros(len(fr) + 1, np.int64)
+    np.cumsum(have.sum(axis=1), out=offsets[1:])
+    return offsets, slot.astype(np.int64), fr[rows, slot]
 
 
 class LumitexelStore:
-    """A Zarr group of lumitexels, read and written in vertex chunks.
+    """A Zarr group of ragged lumitexels, read in vertex chunks.
 
     Open an existing store with ``LumitexelStore(path)``; make a new one
     with :meth:`create`.
@@ -57,75 +119,58 @@ class LumitexelStore:
         try:
             self.group = zarr.open_group(str(self.path), mode=mode)
             self.fr = self.group["fr"]
+            self.offsets = self.group["offsets"]
         except (FileNotFoundError, KeyError) as exc:
-            raise ProcessingError(f"{self.path} is not a lumitexel store (no 'fr' array)") from exc
+            raise ProcessingError(f"{self.path} is not a lumitexel store (no 'fr' and 'offsets' arrays)") from exc
         self.cameras = list(self.group.attrs["cameras"])
         self.leds = [int(x) for x in self.group.attrs["leds"]]
         self.chunk_vertices = int(self.group.attrs["chunk_vertices"])
+        self._centers = np.asarray(self.group["camera_centers"][:])
+        self._leds_mm = np.asarray(self.group["led_positions"][:])
 
     @classmethod
     def create(cls, path, vertices: np.ndarray, normals: np.ndarray, cameras: list, leds: list,
-               chunk_vertices: int = 4096, channels: int = 3) -> "LumitexelStore":
-        """Make an empty store (all samples NaN) for ``V`` vertices, ``C`` cameras, ``L`` LEDs."""
+               camera_centers_mm: np.ndarray, led_positions_mm: np.ndarray,
+               chunk_vertices: int = 4096) -> "LumitexelStore":
+        """Make an empty store for ``V`` vertices seen by ``C`` cameras (centres (C, 3) mm) under ``L`` LEDs."""
         if Path(path).exists():
             raise ProcessingError(f"lumitexel store {path} exists already; it is never overwritten")
         V, C, L = len(vertices), len(cameras), len(leds)
+        if C * L > np.iinfo(np.int16).max:
+            raise ProcessingError(f"{C} cameras x {L} LEDs is more slots than the store's int16 slot index holds")
+        centers = np.asarray(camera_centers_mm, np.float64).reshape(C, 3)
+        led_mm = np.asarray(led_positions_mm, np.float64).reshape(L, 3)
         cv = int(max(1, min(chunk_vertices, V)))
         g = zarr.open_group(str(path), mode="w-")
-        g.create_array("fr", shape=(V, C, L, channels), chunks=(cv, 1, L, channels), dtype="f4",
-                       fill_value=np.nan)
-        g.create_array("wi", shape=(V, L, 3), chunks=(cv, L, 3), dtype="f4", fill_value=np.nan)
-        g.create_array("wo", shape=(V, C, 3), chunks=(cv, C, 3), dtype="f4", fill_value=np.nan)
-        g.create_array("samples", shape=(V,), chunks=(cv,), dtype="i4", fill_value=0)
-        for name, arr in (("vertices", vertices), ("normals", normals)):
-            a = g.create_array(name, shape=(V, 3), chunks=(cv, 3), dtype="f8", fill_value=np.nan)
+        g.create_array("fr", shape=(0, 3), chunks=(SAMPLE_CHUNK, 3), dtype="f4")
+        g.create_array("slot", shape=(0,), chunks=(SAMPLE_CHUNK,), dtype="i2")
+        off = g.create_array("offsets", shape=(V + 1,), chunks=(max(V + 1, 1),), dtype="i8", fill_value=0)
+        off[:] = np.zeros(V + 1, np.int64)
+        for name, arr in (("vertices", vertices), ("normals", normals), ("camera_centers", centers),
+                          ("led_positions", led_mm)):
+            a = g.create_array(name, shape=arr.shape, chunks=(max(len(arr), 1), 3), dtype="f8")
             a[:] = np.asarray(arr, dtype=np.float64)
-        g.attrs.update({"cameras": list(cameras), "leds": [int(x) for x in leds],
-                        "chunk_vertices": cv, "hdr_unusable": {}, "layout": "fr[v, camera, led, rgb]"})
+        g.attrs.update({"cameras": list(cameras), "leds": [int(x) for x in leds], "chunk_vertices": cv,
+                        "hdr_unusable": {}, "layout": LAYOUT, "written_vertices": 0})
         return cls(path, mode="r+")
 
     @property
     def n_vertices(self) -> int:
-        return int(self.fr.shape[0])
+        return int(self.offsets.shape[0]) - 1
 
     @property
     def slots(self) -> list:
-        """(camera, led) of every lumitexel slot, camera-major."""
+        """(camera, led) of every slot index, camera-major."""
         return [(c, l) for c in self.cameras for l in self.leds]
-
-    @property
-    def cam_start(self) -> np.ndarray:
-        """Slot offsets (C + 1,) of each camera's samples."""
-        return np.arange(len(self.cameras) + 1, dtype=np.int64) * len(self.leds)
 
     def ranges(self) -> list[tuple[int, int]]:
         """``(start, stop)`` of every vertex chunk."""
         V, cv = self.n_vertices, self.chunk_vertices
         return [(s, min(s + cv, V)) for s in range(0, V, cv)]
 
-    def write_camera(self, camera_index: int, fr: np.ndarray, wo: np.ndarray) -> None:
-        """Write one camera's samples (V, L, 3) and view directions (V, 3) for all vertices."""
-        for s, e in self.ranges():
-            self.fr[s:e, camera_index] = np.asarray(fr[s:e], dtype=np.float32)
-            self.group["wo"][s:e, camera_index] = np.asarray(wo[s:e], dtype=np.float32)
-        seen = np.sum(np.all(np.isfinite(fr), axis=-1), axis=1).astype(np.int32)
-        self.group["samples"][:] = self.group["samples"][:] + seen
-
-    def write_lights(self, wi: np.ndarray) -> None:
-        """Write the light directions (V, L, 3)."""
-        self.group["wi"][:] = np.asarray(wi, dtype=np.float32)
-
-    def write_block(self, start: int, fr: np.ndarray, wi: np.ndarray, wo: np.ndarray) -> None:
-        """Write a block of vertices: fr (n, C, L, 3), wi (n, L, 3), wo (n, C, 3)."""
-        stop = start + len(fr)
-        self.fr[start:stop] = np.asarray(fr, dtype=np.float32)
-        self.group["wi"][start:stop] = np.asarray(wi, dtype=np.float32)
-        self.group["wo"][start:stop] = np.asarray(wo, dtype=np.float32)
-        self.group["samples"][start:stop] = np.sum(np.all(np.isfinite(fr), axis=-1), axis=(1, 2))
-
     def samples(self) -> np.ndarray:
-        """Samples (V,) per lumitexel (all colour channels finite)."""
-        return np.asarray(self.group["samples"][:])
+        """Samples (V,) per lumitexel."""
+        return np.diff(np.asarray(self.offsets[:])).astype(np.int32)
 
     def set_hdr_unusable(self, fractions: dict) -> None:
         self.group.attrs["hdr_unusable"] = {f"{c}/{l}": float(v) for (c, l), v in fractions.items()}
@@ -133,22 +178,76 @@ class LumitexelStore:
     def hdr_unusable(self) -> dict:
         return dict(self.group.attrs.get("hdr_unusable", {}))
 
-    def read(self, start: int, stop: int) -> Lumitexels:
-        """Lumitexels of vertices ``start:stop`` in the dense layout of the fit functions.
+    def _append(self, start: int, offsets: np.ndarray, slot: np.ndarray, fr: np.ndarray) -> None:
+        written = int(self.group.attrs["written_vertices"])
+        if start != written:
+            raise ProcessingError(f"vertex blocks must be written in order: expected vertex {written}, got {start}")
+        n = len(offsets) - 1
+        base = int(self.fr.shape[0])
+        self.fr.resize((base + len(fr), 3))
+        self.group["slot"].resize((base + len(fr),))
+        self.fr[base:] = np.asarray(fr, np.float32)
+        self.group["slot"][base:] = slot.astype(np.int16)
+        self.offsets[start + 1:start + n + 1] = base + offsets[1:]
+        self.group.attrs["written_vertices"] = start + n
 
-        Returns
-        -------
-        Lumitexels
-            ``normals`` (n, 3), ``wi``/``wo`` (n, K, 3) float64 with NaN
-            where ``fr`` (n, K, 3) has no sample, ``K = C L``.
+    def write_block(self, start: int, fr: np.ndarray) -> None:
+        """Append vertices ``start:start + n`` from dense samples ``fr`` (n, C, L, 3), NaN = none.
+
+        Blocks must come in vertex order; only the finite samples are kept.
         """
-        fr = np.asarray(self.fr[start:stop], dtype=np.float64)               # (n, C, L, 3)
-        n, C, L, ch = fr.shape
-        wi = np.asarray(self.group["wi"][start:stop], dtype=np.float64)       # (n, L, 3)
-        wo = np.asarray(self.group["wo"][start:stop], dtype=np.float64)       # (n, C, 3)
-        missing = ~np.all(np.isfinite(fr), axis=-1)                          # (n, C, L)
-        wi_k = np.where(missing[..., None], np.nan, wi[:, None, :, :])
-        wo_k = np.where(missing[..., None], np.nan, wo[:, :, None, :])
+        fr = np.asarray(fr)
+        n, C, L = fr.shape[:3]
+        if (C, L) != (len(self.cameras), len(self.leds)):
+            raise ProcessingError(f"block has {C} cameras x {L} LEDs, the store {len(self.cameras)} x {len(self.leds)}")
+        offsets, slot, samples = ragged_from_dense(fr.reshape(n, C * L, fr.shape[-1]))
+        self._append(start, offsets, slot, samples)
+
+    def write_camera(self, camera_index: int, fr: np.ndarray) -> None:
+        """Stage one camera's samples (V, L, 3) for all vertices (NaN = none); see :meth:`finish_cameras`."""
+        offsets, led, samples = ragged_from_dense(fr)
+        g = self.group.require_group("staging")
+        for name, arr in (("offsets", offsets), ("led", led.astype(np.int16)), ("fr", samples.astype(np.float32))):
+            a = g.create_array(f"{name}_{camera_index}", shape=arr.shape, dtype=arr.dtype,
+                               chunks=(SAMPLE_CHUNK,) + arr.shape[1:], overwrite=True)
+            a[:] = arr
+
+    def finish_cameras(self) -> None:
+        """Interleave the staged cameras into the vertex-major layout, one vertex chunk at a time."""
+        g = self.group["staging"]
+        L = len(self.leds)
+        staged = [c for c in range(len(self.cameras)) if f"offsets_{c}" in g]
+        offs = {c: np.asarray(g[f"offsets_{c}"][:]) for c in staged}
+        for s, e in self.ranges():
+            parts_v, parts_slot, parts_fr = [], [], []
+            for c in staged:
+                a, b = int(offs[c][s]), int(offs[c][e])
+                counts = np.diff(offs[c][s:e + 1])
+                parts_v.append(np.repeat(np.arange(e - s), counts))
+                parts_slot.append(c * L + np.asarray(g[f"led_{c}"][a:b], np.int64))
+                parts_fr.append(np.asarray(g[f"fr_{c}"][a:b]))
+            vid = np.concatenate(parts_v) if parts_v else np.zeros(0, np.int64)
+            order = np.argsort(vid, kind="stable")       # camera-major within a vertex: staged in camera order
+            offsets = np.zeros(e - s + 1, np.int64)
+            np.cumsum(np.bincount(vid, minlength=e - s), out=offsets[1:])
+            slot = np.concatenate(parts_slot)[order] if parts_slot else np.zeros(0, np.int64)
+            fr = np.concatenate(parts_fr)[order] if parts_fr else np.zeros((0, 3), np.float32)
+            self._append(s, offsets, slot, fr)
+        del self.group["staging"]
+
+    def read(self, start: int, stop: int) -> RaggedLumitexels:
+        """The lumitexels of vertices ``start:stop``, directions recomputed from the geometry."""
+        off = np.asarray(self.offsets[start:stop + 1], np.int64)
+        a, b = int(off[0]), int(off[-1])
+        fr = np.asarray(self.fr[a:b], np.float64)
+        slot = np.asarray(self.group["slot"][a:b], np.int64)
+        L = len(self.leds)
+        verts = np.asarray(self.group["vertices"][start:stop])
         normals = np.asarray(self.group["normals"][start:stop])
-        return Lumitexels(normals, wi_k.reshape(n, C * L, 3), wo_k.reshape(n, C * L, 3),
-                          fr.reshape(n, C * L, ch), self.slots, {})
+        offsets = off - a
+        vid = np.repeat(np.arange(stop - start), np.diff(offsets))
+        cam, led = slot // L, slot % L
+        x = verts[vid]
+        wi = _unit(self._leds_mm[led] - x)                # as Eq. 8's irradiance was computed
+        wo = _unit(self._centers[cam] - x)
+        return RaggedLumitexels(offsets, fr, wi, wo, cam, led, normals, verts)

@@ -9,8 +9,6 @@ from the LED, are NaN.  (The lumitexel idea: Lensch et al. 2001.)
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 
 from skin_model.geometry.camera import PinholeCamera, bilinear_sample
@@ -19,24 +17,11 @@ from skin_model.geometry.visibility import visible_from
 from skin_model.hdr import merge_hdr
 from skin_model.io.calibration import LightCalibration
 from skin_model.io.session import Session
+from skin_model.pipeline.chunks import LumitexelStore
 
 # A camera sample is kept only if the camera sees the vertex at less than this
 # angle from its normal; beyond 80 degrees Eq. 14 gives it zero weight anyway.
 MAX_VIEW_DEG = 85.0
-
-
-@dataclass
-class Lumitexels:
-    normals: np.ndarray     # (V, 3)
-    wi: np.ndarray          # (V, K, 3)
-    wo: np.ndarray          # (V, K, 3)
-    fr: np.ndarray          # (V, K, C), NaN where no sample
-    slots: list             # K entries of (camera, led)
-    hdr_unusable: dict      # (camera, led) -> fraction of target pixels with no usable exposure
-
-    @property
-    def samples_per_vertex(self) -> np.ndarray:
-        return np.sum(np.all(np.isfinite(self.fr), axis=-1), axis=1)
 
 
 def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
@@ -54,7 +39,7 @@ def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: 
     done = 0
     for ci, c in enumerate(cam_names):
         cam = cameras[c]
-        fr = np.full((V, L, C), np.nan)
+        fr = np.full((V, L, C), np.nan, np.float32)
         to_cam = cam.center_mm - verts
         wo_c = to_cam / np.linalg.norm(to_cam, axis=1, keepdims=True)
         gain = lights.camera_gain.get(c)
@@ -79,63 +64,36 @@ def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: 
         yield ci, fr, wo_c
 
 
-def _light_directions(lights: LightCalibration, verts: np.ndarray, leds: list) -> np.ndarray:
-    """Unit directions (V, L, 3) from every vertex to every LED."""
-    to = np.stack([lights.positions_mm[l] for l in leds])[None, :, :] - verts[:, None, :]
-    return to / np.linalg.norm(to, axis=-1, keepdims=True)
-
-
 def _selection(session: Session, cameras: dict, lights: LightCalibration):
     leds = [l for l in session.leds if l in lights.positions_mm]
     cam_names = [c for c in session.cameras if c in cameras]
     return leds, cam_names
 
 
-def build_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
-                     lights: LightCalibration, mesh: Mesh, normals: np.ndarray | None = None,
-                     progress=None) -> Lumitexels:
-    """Gather every vertex's BRDF samples in memory. ``levels[camera] = (black_level, saturation)``.
-
-    For faces of paper size use :func:`write_lumitexels`, which streams them to a
-    chunked store instead.
-    """
-    normals = mesh.vertex_normals() if normals is None else normals
-    leds, cam_names = _selection(session, cameras, lights)
-    V, L = len(mesh.vertices), len(leds)
-    slots = [(c, l) for c in cam_names for l in leds]
-    wi_l = _light_directions(lights, mesh.vertices, leds)
-    fr = np.full((V, len(cam_names), L, 3), np.nan)
-    wo = np.full((V, len(cam_names), 3), np.nan)
-    unusable: dict = {}
-    for ci, fr_c, wo_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                         cam_names, unusable, progress):
-        fr[:, ci], wo[:, ci] = fr_c, wo_c
-    missing = ~np.all(np.isfinite(fr), axis=-1)
-    K = len(slots)
-    wi = np.where(missing[..., None], np.nan, wi_l[:, None]).reshape(V, K, 3)
-    wo_k = np.where(missing[..., None], np.nan, wo[:, :, None]).reshape(V, K, 3)
-    return Lumitexels(normals, wi, wo_k, fr.reshape(V, K, 3), slots, unusable)
-
-
 def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                      lights: LightCalibration, mesh: Mesh, store_path, normals: np.ndarray | None = None,
                      chunk_vertices: int = 4096, progress=None):
-    """Gather every vertex's BRDF samples into a new chunked store, one camera at a time.
+    """Gather every vertex's BRDF samples into a new ragged chunked store, one camera at a time.
+
+    Each camera's samples are staged in the store as soon as they are
+    merged, then interleaved into the vertex-major layout
+    (:meth:`LumitexelStore.finish_cameras`); ``levels[camera] =
+    (black_level, saturation)``.
 
     Returns
     -------
     skin_model.pipeline.chunks.LumitexelStore
     """
-    from skin_model.pipeline.chunks import LumitexelStore
-
     normals = mesh.vertex_normals() if normals is None else normals
     leds, cam_names = _selection(session, cameras, lights)
     store = LumitexelStore.create(store_path, mesh.vertices, normals, cam_names, leds,
+                                  np.array([cameras[c].center_mm for c in cam_names]).reshape(-1, 3),
+                                  np.array([lights.positions_mm[l] for l in leds]).reshape(-1, 3),
                                   chunk_vertices=chunk_vertices)
-    store.write_lights(_light_directions(lights, mesh.vertices, leds))
     unusable: dict = {}
-    for ci, fr_c, wo_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                         cam_names, unusable, progress):
-        store.write_camera(ci, fr_c, wo_c)
+    for ci, fr_c, _ in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
+                                      cam_names, unusable, progress):
+        store.write_camera(ci, fr_c)
+    store.finish_cameras()
     store.set_hdr_unusable(unusable)
     return store

@@ -12,6 +12,11 @@ For one chunk of vertices of a :class:`~skin_model.pipeline.chunks.LumitexelStor
    ``stride``-th vertex) for the spatially uniform fits, flattened to
    one-sample pseudo-lumitexels.
 
+Every stage is a numba kernel over the chunk's ragged samples (only the
+samples that exist, :mod:`skin_model.pipeline.chunks`), parallel over
+lumitexels; the albedo, Eq. 10 and the fits take a normal per *sample*
+(here the mesh normal repeated; per-view micro-normals for a refit).
+
 The function takes only picklable arguments (a store path, a range, a
 settings dict) and returns a dict of arrays, so the same code runs in
 process or on Dask workers (:mod:`skin_model.pipeline.scaleout`).
@@ -23,16 +28,19 @@ References
 
 from __future__ import annotations
 
+import math
 import time
 
 import numpy as np
+from numba import njit, prange
 
-from skin_model.albedo import diffuse_albedo
-from skin_model.albedo_refine import refine_albedo
-from skin_model.brdf.fresnel import ETA_SKIN, fresnel_transmittance
-from skin_model.fit import fit_brdf
-from skin_model.normals.micro import micro_normals
-from skin_model.normals.photometric import photometric_normals
+from skin_model.albedo import diffuse_albedo_ragged, transmittance
+from skin_model.albedo_refine import refine_albedo_ragged
+from skin_model.brdf.fresnel import ETA_SKIN
+from skin_model.fit import fit_brdf_ragged
+from skin_model.normals.micro import micro_normals_ragged
+from skin_model.normals.photometric import photometric_normals_ragged
+from skin_model.pipeline.chunks import LumitexelStore
 
 # Stage settings and their defaults; process_session and the paper-scale bench override them.
 DEFAULTS = {
@@ -46,7 +54,33 @@ DEFAULTS = {
 }
 
 
-def specular_grey(normals, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_SKIN) -> np.ndarray:
+@njit(parallel=True, cache=True)
+def specular_kernel(offsets, n, wi, wo, fr, albedo, eta, out):
+    """Eq. 10 then grey, per ragged sample: ``out[j] = mean_c(fr[j, c] - albedo[v, c] / pi Ft Ft)``.
+
+    Parameters
+    ----------
+    offsets : ndarray of shape (V + 1,) int64
+    n, wi, wo : ndarray of shape (S, 3), per-sample normal and directions
+    fr : ndarray of shape (S, C)
+    albedo : ndarray of shape (V, C)
+    eta : float
+    out : ndarray of shape (S,), written
+    """
+    V = offsets.shape[0] - 1
+    C = fr.shape[1]
+    for v in prange(V):
+        for j in range(offsets[v], offsets[v + 1]):
+            ci = n[j, 0] * wi[j, 0] + n[j, 1] * wi[j, 1] + n[j, 2] * wi[j, 2]
+            co = n[j, 0] * wo[j, 0] + n[j, 1] * wo[j, 1] + n[j, 2] * wo[j, 2]
+            ft = transmittance(ci, eta) * transmittance(co, eta) / math.pi
+            acc = 0.0
+            for c in range(C):
+                acc += fr[j, c] - albedo[v, c] * ft                         # Weyrich 2006, Eq. 10
+            out[j] = acc / C
+
+
+def specular_grey(offsets, n, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_SKIN) -> np.ndarray:
     """Eq. 10 then grey: f_s = f_r - alpha/pi Ft(wi) Ft(wo), averaged over colour channels.
 
     Highlights on skin are the colour of the light (white here), so the grey
@@ -55,32 +89,35 @@ def specular_grey(normals, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_SKIN
 
     Parameters
     ----------
-    normals : ndarray of shape (V, 3)
-    wi, wo : ndarray of shape (V, K, 3)
-    fr : ndarray of shape (V, K, C)
+    offsets : ndarray of shape (V + 1,)
+        Lumitexel ``v``'s samples are ``offsets[v]:offsets[v + 1]``.
+    n : ndarray of shape (S, 3)
+        Normal per sample (the lumitexel's, or a per-view micro-normal).
+    wi, wo : ndarray of shape (S, 3)
+    fr : ndarray of shape (S, C)
     albedo : ndarray of shape (V, C)
 
     Returns
     -------
-    ndarray of shape (V, K), NaN where ``fr`` is.
+    ndarray of shape (S,), NaN where ``fr`` or ``albedo`` is.
     """
-    n = normals[:, None, :]
-    cos_i = np.sum(n * wi, axis=-1)
-    cos_o = np.sum(n * wo, axis=-1)
-    ft = fresnel_transmittance(cos_i, eta) * fresnel_transmittance(cos_o, eta)
-    fs = fr - albedo[:, None, :] / np.pi * ft[..., None]                     # Weyrich 2006, Eq. 10
-    return np.mean(fs, axis=-1)
+    out = np.empty(len(fr))
+    specular_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(n, np.float64),
+                    np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
+                    np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(albedo, np.float64),
+                    float(eta), out)
+    return out
 
 
 def _fit_fields(prefix: str, fit, usable: np.ndarray, V: int) -> dict:
     out = {f"{prefix}_rho_s": np.full(V, np.nan), f"{prefix}_shape": np.full(V, np.nan),
            f"{prefix}_rms": np.full(V, np.nan), f"{prefix}_status": np.full(V, -1, np.int8),
            f"{prefix}_n": np.zeros(V, np.int32)}
-    out[f"{prefix}_rho_s"][usable] = fit.rho_s
-    out[f"{prefix}_shape"][usable] = fit.shape_param
-    out[f"{prefix}_rms"][usable] = fit.rms
-    out[f"{prefix}_status"][usable] = fit.status
-    out[f"{prefix}_n"][usable] = fit.n_samples
+    out[f"{prefix}_rho_s"][usable] = fit.rho_s[usable]
+    out[f"{prefix}_shape"][usable] = fit.shape_param[usable]
+    out[f"{prefix}_rms"][usable] = fit.rms[usable]
+    out[f"{prefix}_status"][usable] = fit.status[usable]
+    out[f"{prefix}_n"][usable] = fit.n_samples[usable]
     return out
 
 
@@ -106,51 +143,49 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
         samples ``pool_vertex`` (P,), ``pool_n``/``pool_wi``/``pool_wo`` (P, 3),
         ``pool_fs`` (P,); and ``timings`` {name: seconds}.
     """
-    from skin_model.pipeline.chunks import LumitexelStore
-
     cfg = {**DEFAULTS, **(settings or {})}
+    eta = cfg["eta"]
     t0 = time.perf_counter()
     store = LumitexelStore(store_path)
     lt = store.read(start, stop)
     t_read = time.perf_counter() - t0
     V = stop - start
-    counts = lt.samples_per_vertex
+    counts = lt.counts
     usable = counts >= cfg["min_samples"]
+    off, n_s = lt.offsets, lt.sample_normals()
     t = time.perf_counter()
-    albedo = np.full((V, 3), np.nan)
     k_discard = cfg["k_discard"]
     if k_discard is None:
         k_discard = max(1, int(cfg["albedo_discard_fraction"] * np.median(counts[usable]))) if usable.any() else 1
-    if usable.any():
-        albedo[usable] = diffuse_albedo(lt.normals[usable], lt.wi[usable], lt.wo[usable], lt.fr[usable],
-                                        eta=cfg["eta"], k_discard=int(k_discard))   # Weyrich 2006, Eq. 9
+    albedo = diffuse_albedo_ragged(off, n_s, lt.wi, lt.wo, lt.fr, eta=eta, k_discard=int(k_discard))  # Eq. 9
+    albedo[~usable] = np.nan
     t_albedo = time.perf_counter() - t
     t = time.perf_counter()
-    for _ in range(1 + int(cfg["albedo_refine_iterations"])):
-        fs = specular_grey(lt.normals, lt.wi, lt.wo, lt.fr, np.where(usable[:, None], albedo, 0.0), cfg["eta"])
-        ts = fit_brdf(lt.normals[usable], lt.wi[usable], lt.wo[usable], fs[usable],
-                      model="torrance_sparrow", eta=cfg["eta"])                 # Weyrich 2006, Eq. 14
-        if _ == int(cfg["albedo_refine_iterations"]):
+    for it in range(1 + int(cfg["albedo_refine_iterations"])):
+        fs = specular_grey(off, n_s, lt.wi, lt.wo, lt.fr, np.where(usable[:, None], albedo, 0.0), eta)
+        ts = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="torrance_sparrow", eta=eta)   # Eq. 14
+        if it == int(cfg["albedo_refine_iterations"]):
             break
-        albedo[usable] = refine_albedo(lt.normals[usable], lt.wi[usable], lt.wo[usable], lt.fr[usable],
-                                       albedo[usable], ts.rho_s, ts.shape_param, ts.status == 0, cfg["eta"])
+        albedo = refine_albedo_ragged(off, n_s, lt.wi, lt.wo, lt.fr, albedo, ts.rho_s, ts.shape_param,
+                                      usable & (ts.status == 0), eta)
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
-    bp = fit_brdf(lt.normals[usable], lt.wi[usable], lt.wo[usable], fs[usable], model="blinn_phong",
-                  eta=cfg["eta"])                                               # Weyrich 2006, Eq. 14
+    bp = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="blinn_phong", eta=eta)           # Eq. 14
     out.update(_fit_fields("bp", bp, usable, V))
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()
-    ps = photometric_normals(lt.normals, lt.wi, lt.wo, lt.fr, store.cam_start, eta=cfg["eta"])
-    micro, hit = micro_normals(lt.wi, lt.wo, fs, store.cam_start, lt.normals, cfg["micro_max_deg"])
+    C = len(store.cameras)
+    ps = photometric_normals_ragged(off, lt.camera, C, lt.normals, lt.wi, lt.wo, lt.fr, eta=eta)
+    micro, hit = micro_normals_ragged(off, lt.camera, C, lt.wi, lt.wo, fs, lt.normals, cfg["micro_max_deg"])
     out.update({"ps_normals": ps.normals, "ps_view": ps.view, "ps_albedo": ps.albedo, "ps_rms": ps.rms,
                 "micro": micro, "micro_hit": hit})
     t_normals = time.perf_counter() - t
     stride = max(1, int(cfg["uniform_stride"]))
     pick = usable & ((np.arange(start, stop) % stride) == 0)
-    rows, cols = np.nonzero(pick[:, None] & np.isfinite(fs))
-    out.update({"pool_vertex": (start + rows).astype(np.int64), "pool_n": lt.normals[rows],
-                "pool_wi": lt.wi[rows, cols], "pool_wo": lt.wo[rows, cols], "pool_fs": fs[rows, cols]})
+    vid = lt.vertex_of_sample
+    take = np.nonzero(pick[vid] & np.isfinite(fs))[0]
+    out.update({"pool_vertex": (start + vid[take]).astype(np.int64), "pool_n": n_s[take],
+                "pool_wi": lt.wi[take], "pool_wo": lt.wo[take], "pool_fs": fs[take]})
     out["timings"] = {"read_s": t_read, "albedo_s": t_albedo, "brdf_s": t_brdf, "normals_s": t_normals}
     return out
 
