@@ -137,6 +137,8 @@ def _inner(workdir: pathlib.Path) -> dict:
         out["check_missing"] = {"rc": run.returncode, "stdout": run.stdout, "stderr": run.stderr}
 
         store = workdir / "store"
+        run = _dome("doctor", "--store", str(store), "--rig-config", str(good))
+        out["doctor"] = {"rc": run.returncode, "stdout": run.stdout}
         t0 = time.monotonic()
         run = _dome("capture", "run", "--store", str(store), "--rig-config", str(good), "--subject", "S0042",
                     "--exposures-us", ",".join(map(str, EXPOSURES_US)), "--max-repair-passes", str(REPAIR_PASSES),
@@ -210,6 +212,13 @@ def test_rig_check_names_a_missing_camera_with_what_to_do(report):
     assert re.search(r"^ok\s+camera cam1\b", check["stdout"], re.M)
 
 
+def test_dome_doctor_opens_the_lab_rig_from_its_config(report):
+    out = report["doctor"]["stdout"]
+    for name in ("controller", "safety", "camera cam0", "camera cam1", "camera cam2"):
+        assert re.search(rf"^ok\s+{re.escape(name)}\b", out, re.M), (name, out)
+    assert re.search(r"^NO\s+calibration\b", out, re.M)      # the fake dome was never calibrated
+
+
 def test_a_software_triggered_session_is_complete_and_consistent(report):
     cap = report["capture"]
     assert cap["rc"] == 0, cap
@@ -242,6 +251,19 @@ def test_the_capture_itself_takes_seconds(report):
     # machine's load and is printed.
     passes = report["capture"]["json"]["passes"]
     assert report["capture"]["json"]["wall_s"] < 1.5 + 6.0 * passes, report["capture"]
+    ok = [e for e in report["events"] if e.get("status") == "ok"]
+    fire_ms = sorted((e["software_trigger"]["fire_host_time"] - e["software_trigger"]["report_host_time"]) * 1e3
+                     for e in ok)
+    arrive_ms = sorted((e["software_trigger"]["arrival_host_time"] - e["software_trigger"]["fire_host_time"]) * 1e3
+                       for e in ok)
+    spread_ms = []
+    for cam in {e["camera"] for e in ok}:
+        offsets = [e["device_tick"] - e["software_trigger"]["fire_host_time"] * 1e6 for e in ok if e["camera"] == cam]
+        spread_ms.append((max(offsets) - min(offsets)) / 1e3)
+    print(f"software trigger: host fires {fire_ms[len(fire_ms) // 2]:.2f} ms (median, max {fire_ms[-1]:.2f}) after "
+          f"trigger_rise; frames arrive {arrive_ms[0]:.0f}-{arrive_ms[-1]:.0f} ms after the trigger (median "
+          f"{arrive_ms[len(arrive_ms) // 2]:.0f}); exposure-start spread per camera up to {max(spread_ms):.0f} ms; "
+          f"{report['capture']['json']['passes']} pass(es)")
     print(f"lab rig timings: check {report['check']['s']:.1f} s, capture command {report['capture']['s']:.1f} s "
           f"(engine {report['capture']['json']['wall_s']:.1f} s), total {report['total_s']:.1f} s")
 
