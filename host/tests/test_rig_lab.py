@@ -12,6 +12,8 @@ from __future__ import annotations
 import os
 import pathlib
 import re
+import signal
+import subprocess
 import threading
 import tomllib
 
@@ -209,3 +211,39 @@ def test_rig_check_names_a_wrong_schema_hash_and_offers_the_flash(tmp_path, caps
     line, todo = _line(out, "schema hash")
     assert line.startswith("NO ") and f"{SCHEMA_HASH ^ 0x00A55A00:#010x}" in line and f"{SCHEMA_HASH:#010x}" in line
     assert "make firmware, then dome firmware flash" in todo
+
+
+@pytest.fixture
+def native_controller(tmp_path):
+    """The native firmware with its link on a pty and SLCAN on a second one (as test_transport_can)."""
+    firmware = pathlib.Path(os.environ.get("FACEDOME_FIRMWARE", ""))
+    if not firmware.is_file():
+        pytest.skip("needs the native firmware: make firmware, then FACEDOME_FIRMWARE=.../facedome-fw")
+    slcan = tmp_path / "can.pty"
+    proc = subprocess.Popen([str(firmware), "--link", str(tmp_path / "mcu.link"), "--slcan", str(slcan)],
+                            stdout=subprocess.PIPE, text=True)
+    try:
+        serial_line = proc.stdout.readline()
+        assert serial_line.startswith("link: /dev/pts/") and proc.stdout.readline().startswith("slcan: ")
+        yield {"serial": serial_line.split()[1], "slcan": str(slcan)}
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=5)
+
+
+@pytest.mark.parametrize("link", ["serial", "can"])
+def test_rig_check_reaches_the_controller_over_serial_and_can(tmp_path, capsys, native_controller, link):
+    text = MINIMAL.replace("/dev/video0", str(tmp_path / "video7"))
+    if link == "serial":
+        text = text.replace("/dev/ttyACM0", native_controller["serial"])
+    else:
+        text = text.replace('link = "serial"\ndevice = "/dev/ttyACM0"',
+                            f'link = "can"\ncan_interface = "slcan"\ncan_channel = "{native_controller["slcan"]}"')
+    path = tmp_path / "lab.toml"
+    path.write_text(text)
+    rc = main(["rig", "check", "--config", str(path)])
+    out = capsys.readouterr().out
+    assert rc == 10                                           # the camera is not there
+    assert _line(out, "controller")[0].startswith("ok ") and f"{link} link" in _line(out, "controller")[0]
+    assert _line(out, "schema hash")[0].startswith("ok ")
+    assert _line(out, "camera cam0")[0].startswith("NO ")
