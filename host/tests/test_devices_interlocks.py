@@ -164,3 +164,19 @@ def test_gpio_sim_lines_can_be_requested():
     lk = Interlocks(InterlockConfig(chip_path=_gpio_sim_chips()[0], estop_line=0, door_line=1))
     assert lk.state().readable
     lk.close()
+
+
+def test_a_lab_rig_with_active_high_contacts_requests_pulled_down_active_high_lines(monkeypatch):
+    from dome_host.rigs.lab import open_interlocks
+    from dome_host.rigs.lab_config import InterlockLines
+
+    monkeypatch.setattr(gpiod, "request_lines", FakeRequest)
+    lk = open_interlocks(InterlockLines(chip="/dev/gpiochip2", estop_offset=ESTOP, door_offset=DOOR,
+                                        active_level="high", debounce_us=2_000))
+    try:
+        safety = FakeRequest.last.config[(ESTOP, DOOR)]
+        assert not safety.active_low and safety.bias == Bias.PULL_DOWN
+        assert safety.debounce_period.total_seconds() == pytest.approx(0.002)
+        assert FakeRequest.last.path == "/dev/gpiochip2" and lk.state().safe
+    finally:
+        lk.close()

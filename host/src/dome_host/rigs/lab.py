@@ -166,6 +166,7 @@ def open_lab_rig(cfg: LabRigConfig):
         if cfg.interlocks is not None:
             interlocks = open_interlocks(cfg.interlocks)
             stack.callback(interlocks.close)
+            interlocks.start()           # edges reach the capture's InterlockGuard from its thread
         cameras = {}
         for name, lab in cfg.cameras.items():
             cameras[name] = open_camera(lab, link, cfg.trigger_latency_us)
