@@ -244,6 +244,14 @@ def test_every_stored_frame_was_fired_on_the_controllers_report_and_fits_its_win
         assert st["fire_tick"] + e["exposure_us"] <= e["mcu_end_tick"]
 
 
+def test_processing_reads_the_cameras_exposures_not_the_longer_led_window(report):
+    from skin_model.io.session import Session
+
+    session = Session.open(report["capture"]["json"]["session"])
+    frames, exposures_s = session.exposure_stack("cam1", LEDS[1])
+    assert frames.shape[:2] == (2, 48) and list(exposures_s) == [e * 1e-6 for e in EXPOSURES_US]
+
+
 def test_the_capture_itself_takes_seconds(report):
     # A pass is the 150 ms lead plus its steps at 83 ms and the cameras' arming; a
     # pass that misses a frame waits the engine's 5 s for it before the repair pass.

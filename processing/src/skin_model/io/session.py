@@ -79,12 +79,15 @@ class Session:
         trigger-width mode integrates exactly that.  On a loaded host running the
         native firmware the edges can be milliseconds late, a large error on a
         4 ms exposure, so the merge uses the measured width wherever the ledger has it.
+        A software-triggered frame (its event has ``software_trigger``) exposed for
+        the camera's own time, inside a longer LED window: it keeps the plan's.
         """
         if getattr(self, "_measured", None) is None:
             self._measured = {}
             tick_hz = self.manifest.get("controller", {}).get("tick_hz", 1_000_000)
             for e in self.ledger:
-                if e.get("status") == "ok" and "mcu_end_tick" in e and "mcu_start_tick" in e:
+                if (e.get("status") == "ok" and "mcu_end_tick" in e and "mcu_start_tick" in e
+                        and "software_trigger" not in e):
                     width = (e["mcu_end_tick"] - e["mcu_start_tick"]) * 1e6 / tick_hz
                     self._measured[(e["camera"], e["step"])] = width
         return self._measured
