@@ -41,3 +41,19 @@ def test_controller_steps_fire_every_camera_line():
 def test_bad_plans_say_what_is_wrong(kw, words):
     with pytest.raises(UsageError, match=words):
         plan(**kw).validate()
+
+
+def test_a_software_triggered_plan_keeps_each_led_lit_for_exposure_plus_budget():
+    from dome_host.mcu.plan import PlanLimits, validate_plan
+    from dome_host.session.resume import plan_from_manifest
+
+    plan = CapturePlan(leds=(0, 1), exposures_us=(4_000, 24_000), trigger_lines={"a": 0, "b": 1},
+                       trigger_latency_us=50_000)
+    steps = plan.controller_steps()
+    assert [s.exposure_us for s in steps] == [54_000, 54_000, 74_000, 74_000]
+    assert [m.exposure_us for m in plan.meanings()] == [4_000, 4_000, 24_000, 24_000]   # the cameras'
+    validate_plan(steps, PlanLimits())          # 2 + 24 + 50 + 1 gap = 77 ms fits the 83.3 ms period
+    assert plan_from_manifest({"plan": plan.to_json()}) == plan
+    with pytest.raises(UsageError, match=r"trigger latency budget 60000 \(86000 us\) does not fit") as err:
+        CapturePlan(leds=(0,), exposures_us=(24_000,), trigger_lines={"a": 0}, trigger_latency_us=60_000).validate()
+    assert "frame period of at least 87000 us" in err.value.hint
