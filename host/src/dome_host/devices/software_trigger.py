@@ -74,7 +74,7 @@ class SoftwareTriggeredCamera:
         self.name = getattr(camera, "name", f"line{trigger_line}")
         self.trigger_line, self.latency_budget_us = trigger_line, latency_budget_us
         self._planned: tuple[int, ...] = ()
-        self._offsets_us: list[int] = []          # device tick minus host fire time, every frame
+        self._fastest_us: int | None = None        # least device tick minus host fire time seen
         self._frames: queue.Queue = queue.Queue()
         self._lock = threading.Lock()
         self._outstanding: dict | None = None      # the fired trigger awaiting its frame
@@ -170,8 +170,9 @@ class SoftwareTriggeredCamera:
         # The camera's clock against the host's (both true time, ppm apart), kept
         # over every pass: the reaction is measured from the moment the host fired.
         offset_us = frame.device_tick - int(round(fired["fire_host_time"] * 1e6))
-        self._offsets_us.append(offset_us)
-        late_us = offset_us - min(self._offsets_us)
+        if self._fastest_us is None or offset_us < self._fastest_us:
+            self._fastest_us = offset_us
+        late_us = offset_us - self._fastest_us
         if late_us > slack_us - max(fired_after_us, 0):
             return (f"the camera began exposing {late_us} us later than its fastest reaction, past "
                     f"what the {slack_us} us budget leaves: raise trigger_latency_us")
