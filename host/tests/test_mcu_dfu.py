@@ -294,3 +294,42 @@ def test_a_stale_error_state_from_a_previous_tool_is_cleared_first():
     chip.state, chip.status = 10, 6                       # dfuERROR, errPROG left behind
     flash_image(DfuSeDevice.find(backend=chip), image(100))
     assert bytes(chip.flash[:100]) == image(100)
+
+
+def test_dome_firmware_flash_writes_the_image_then_checks_the_running_schema(tmp_path, monkeypatch, capsys):
+    """The command end to end: the bootloader backend takes the image, then the native firmware
+    (standing in for the restarted controller) answers identify on the link given."""
+    import os
+    import pathlib
+    import signal
+    import subprocess
+
+    from dome_host.cli import main
+
+    firmware = pathlib.Path(os.environ.get("FACEDOME_FIRMWARE", ""))
+    if not firmware.is_file():
+        pytest.skip("needs the native firmware (make firmware; FACEDOME_FIRMWARE)")
+    chip = Stm32Bootloader()
+    monkeypatch.setattr(DfuSeDevice, "find", classmethod(lambda cls, **kw: cls(usb.core.find(
+        idVendor=0x0483, idProduct=0xDF11, backend=chip))))
+    bin_path = tmp_path / "facedome-fw.bin"
+    bin_path.write_bytes(image(9_524))
+    proc = subprocess.Popen([str(firmware), "--link", str(tmp_path / "mcu.link")], stdout=subprocess.PIPE, text=True)
+    try:
+        assert proc.stdout.readline().startswith("link: /dev/pts/")
+        rc = main(["firmware", "flash", "--image", str(bin_path), "--link", str(tmp_path / "mcu.link")])
+    finally:
+        proc.send_signal(signal.SIGTERM)
+        proc.wait(timeout=5)
+    out = capsys.readouterr().out
+    assert rc == 0, out
+    assert bytes(chip.flash[:9_524]) == image(9_524) and chip.manifested_at == FLASH_BASE
+    assert "written and verified: 9524 bytes, 1 sector erased" in out
+    assert "the controller runs schema" in out and "as this host" in out
+
+
+def test_dome_firmware_flash_without_an_image_says_how_to_build_one(tmp_path, capsys):
+    from dome_host.cli import main
+
+    assert main(["firmware", "flash", "--image", str(tmp_path / "none.bin")]) == 2
+    assert "build it with make firmware" in capsys.readouterr().err

@@ -70,7 +70,7 @@ def firmware_flash(args) -> dict:
     device = DfuSeDevice.find()
     print(f"flashing {path} ({len(image)} bytes) to {device.memory_name.strip()} at {FLASH_BASE:#010x}")
     result = flash_image(device, image, progress=_progress)
-    print(f"written and verified: {result.n_bytes} bytes, {result.sectors_erased} sectors erased, "
+    print(f"written and verified: {result.n_bytes} bytes, {result.sectors_erased} sector{'' if result.sectors_erased == 1 else 's'} erased, "
           f"write {result.write_s:.1f} s, verify {result.verify_s:.1f} s; the controller restarts")
     summary = {"ok": True, "image": str(path), "bytes": result.n_bytes, "sectors_erased": result.sectors_erased,
                "write_s": result.write_s, "verify_s": result.verify_s, "schema_checked": False}
