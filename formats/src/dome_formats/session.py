@@ -72,6 +72,9 @@ PLAN = Document("plan", "The capture plan", (
     Field("settle_us", "integer", "dark time before each exposure", unit="us"),
     Field("frame_period_us", "integer", "one step's period", unit="us"),
     Field("level", "integer", "LED drive level (0-255)"),
+    Field("trigger_latency_us", "integer", "software-triggered rigs: each step's LED stays lit this "
+                                           "much longer than its exposure (0 otherwise)", unit="us",
+          required=False),
 ))
 
 STEP = Document("step", "One controller step", (
@@ -161,6 +164,11 @@ _MATCHED_FIELDS = (
           unit="MCU tick"),
     Field("mcu_end_tick", "integer", "its falling edge", unit="MCU tick"),
     Field("host_time", "number", "host wall clock when the frame was matched", unit="s since the epoch"),
+    Field("software_trigger", "map", "software-triggered rigs only: `step`, `rise_tick` (the "
+                                     "controller's trigger_rise), `report_host_time` and "
+                                     "`fire_host_time` (host monotonic s), `fire_tick`, "
+                                     "`arrival_host_time`; frame_id is then the step the frame answered",
+          of="any", required=False),
 )
 
 FRAME_OK = Document("frame_ok", "A stored frame", (
