@@ -1,9 +1,10 @@
 """Shared fixtures: a simulated sensor head and its calibration file.
 
 The simulated head's profiles come from the Monte Carlo of dome_sim.photon
-(1 M photons per channel, isotropic scattering: ~15 s the first time on 2
-cores, then read from the cache under $FACEDOME_CACHE/photon or
-~/.cache/facedome/photon).
+at skin's g = 0.9, tabulated at unit scale for the head's default skin
+(dome_sim.sensor_head.profile_table: 300 k photons per channel, committed),
+so every site at that albedo costs no Monte Carlo; other media are traced
+and cached under $FACEDOME_CACHE/photon or ~/.cache/facedome/photon.
 """
 
 import pytest

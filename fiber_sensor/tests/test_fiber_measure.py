@@ -1,13 +1,14 @@
 """Simulate -> measure -> recover sigma_tr, with the files of one site.
 
-Tolerances (docs/subsurface.md, docs/fiber-sensor.md): against Monte Carlo
-truth with isotropic scattering, photon beam diffusion's own sigma_tr bias
-is within 2% (+1.4/+0.0/-0.1% r/g/b at the automatic 1/sigma_t' cut);
-camera noise adds a fitted sigma_tr_std of ~0.9/0.3/0.3%; fiber-radius
-errors (10 um rms) and the core average (0.2 mm) add well under 0.5%. So
-PBD is held to 2% plus four of its own standard errors. The classic
-dipole is 4-17% low on the same profiles (model error, not noise): it is
-reported and held only to its known band, never to the truth.
+Tolerances (docs/subsurface.md, docs/fiber-sensor.md): the simulated skin
+scatters forward (g = 0.9), where photon beam diffusion's own sigma_tr bias
+against the Monte Carlo is 2.5-4.6% low (-4.6/-3.2/-2.5% r/g/b at the
+automatic 1/sigma_t' cut; within 2% at g = 0); camera noise adds a fitted
+sigma_tr_std of ~0.9/0.3/0.3%; fiber-radius errors (10 um rms) and the core
+average (0.2 mm) add well under 0.5%. So PBD is held to 5% (its worst model
+bias plus the 0.3% head-to-head scatter) and to 5% plus four of its own
+standard errors. The classic dipole is 5-7% low here (model error, not
+noise): it is reported and held only to its known band, never to the truth.
 """
 
 import json
@@ -26,8 +27,8 @@ def test_site_round_trip_recovers_sigma_tr(make_head, tmp_path):
     bias_pbd, bias_dip = pbd.sigma_tr / truth - 1, dip.sigma_tr / truth - 1
     print("sigma_tr bias pbd", np.round(100 * bias_pbd, 2), "% dipole", np.round(100 * bias_dip, 2), "%")
     assert pbd and dip
-    assert np.all(np.abs(bias_pbd) < 0.02 + 4 * pbd.sigma_tr_std / truth)
-    assert np.all(np.abs(bias_pbd) < 0.04)
+    assert np.all(np.abs(bias_pbd) < 0.05 + 4 * pbd.sigma_tr_std / truth)
+    assert np.all(np.abs(bias_pbd) < 0.05)
     assert np.all((bias_dip > -0.20) & (bias_dip < 0.0))  # the dipole's known low bias
     assert np.all(np.abs(bias_dip[1:]) > 2 * np.abs(bias_pbd[1:]))
 

@@ -13,7 +13,8 @@ from dome_sim.sensor_head import (
     fiber_averaged_profile,
     nominal_media,
 )
-from dome_sim.sensor_head.media import N_BINS, R_MAX_MM
+from dome_sim.sensor_head.media import SKIN_G, SkinMedia
+from dome_sim.sensor_head.profile_table import UNIT_BINS, UNIT_R_MAX, reduced_albedo, unit_profile
 
 
 def test_layout_is_a_realistic_line_and_its_file_is_read_by_fiber_sensor(tmp_path):
@@ -32,19 +33,69 @@ def test_layout_is_a_realistic_line_and_its_file_is_read_by_fiber_sensor(tmp_pat
     assert cal.response_counts_per_s.shape == (28, 3) and cal.camera.saturation_counts == 4095
 
 
+def test_skin_scatters_forward_by_default():
+    # Skin's anisotropy is 0.8-0.9 (Nickell 2000); at g = 0 the diffusion models look too good.
+    assert SKIN_G == 0.9
+    assert nominal_media().g == SKIN_G and SkinMedia(np.ones(3), np.ones(3)).g == SKIN_G
+    assert draw_site_media(np.random.default_rng(0), "cheek").g == SKIN_G
+    assert SensorHeadSim(noiseless=True).media.g == SKIN_G
+
+
 def test_core_average_matches_the_raw_monte_carlo_bins():
     media = nominal_media()
     r = np.array([1.0, 2.0, 4.0])
     prof = fiber_averaged_profile(media, r, 0.1)
     for c in range(3):
-        p = simulate_pencil_beam(media.sigma_a[c], media.sigma_s_prime[c], n_photons=1_000_000,
-                                 rng=0, r_max_mm=R_MAX_MM, n_bins=N_BINS)
+        st_p = media.sigma_a[c] + media.sigma_s_prime[c]
+        p = unit_profile(reduced_albedo(media.sigma_a[c], media.sigma_s_prime[c]), media.g, media.eta,
+                         300_000)
         for i, r0 in enumerate(r):
-            near = np.abs(p.r_mm - r0) < 0.1
-            # Smoothed disk average against the mean of the 4 nearest bins: the
-            # difference is the bins' MC noise and curvature (< 3% here).
-            assert prof.rd_mm2[i, c] == pytest.approx(p.rd_mm2[near].mean(), rel=0.03)
+            near = np.abs(p.r - r0 * st_p) < 0.1 * st_p
+            raw = p.rd[near].mean()
+            raw_rel_se = np.sqrt(np.sum(p.rd_std[near] ** 2)) / near.sum() / raw
+            # Smoothed disk average against the mean of the bins within 0.1 mm: the
+            # difference is those bins' MC noise (4 standard errors) and the curvature
+            # the disk average sees and the bin mean does not (< 1% at 1-4 mm).
+            assert prof.rd_mm2[i, c] == pytest.approx(st_p**2 * raw, rel=0.01 + 4 * raw_rel_se)
     np.testing.assert_allclose(prof.reflectance_mm2 / prof.rd_mm2, 1 - ((0.38 / 2.38) ** 2))
+
+
+def test_the_tabulated_skin_is_the_monte_carlo(tmp_path):
+    # The committed table against a fresh, independent run (other seed, fewer photons)
+    # of the cheapest channel (blue, ~700 events per photon at g = 0.9): exitance in
+    # bands of 1-2, 2-4 and 4-8 transport mean free paths agrees within 4 combined
+    # standard errors (batch means; a real difference of 1% would show at 20 k photons).
+    media = nominal_media()
+    a = reduced_albedo(media.sigma_a[2], media.sigma_s_prime[2])
+    tab = unit_profile(a, media.g, media.eta, 300_000)
+    assert tab.n_photons == 300_000  # served by the table, not traced here
+    fresh = simulate_pencil_beam(1.0 - a, a / (1.0 - media.g), g=media.g, eta=media.eta,
+                                 n_photons=20_000, rng=7, r_max_mm=UNIT_R_MAX, n_bins=UNIT_BINS,
+                                 cache_dir=tmp_path)
+    area = np.diff(np.pi * fresh.r_edges_mm**2)
+    for lo, hi in ((1, 2), (2, 4), (4, 8)):
+        band = (tab.r >= lo) & (tab.r < hi)
+        t, f = (np.sum(x[band] * area[band]) for x in (tab.rd, fresh.rd_mm2))
+        se = np.hypot(np.sqrt(np.sum((tab.rd_std[band] * area[band]) ** 2)),
+                      np.sqrt(np.sum((fresh.rd_std_mm2[band] * area[band]) ** 2)))
+        assert abs(t - f) < 4 * se, (lo, hi, t, f, se)
+
+
+def test_sites_at_one_albedo_share_one_monte_carlo_run():
+    # Every sigma_tr at one albedo is a scaling of one unit-scale run: two sites'
+    # fiber profiles come from the same table entry, scaled exactly.
+    rng = np.random.default_rng(1)
+    m1, m2 = draw_site_media(rng, "cheek"), draw_site_media(rng, "neck")
+    for c in range(3):
+        assert reduced_albedo(m1.sigma_a[c], m1.sigma_s_prime[c]) == \
+            reduced_albedo(m2.sigma_a[c], m2.sigma_s_prime[c])
+    k = (m2.sigma_a + m2.sigma_s_prime) / (m1.sigma_a + m1.sigma_s_prime)
+    r = np.array([1.0, 2.0, 5.0])
+    p1 = fiber_averaged_profile(m1, r, 0.1)
+    for c in range(3):
+        p2 = fiber_averaged_profile(SkinMedia(m2.sigma_a[c:c + 1], m2.sigma_s_prime[c:c + 1]),
+                                    r / k[c], 0.1 / k[c])
+        np.testing.assert_allclose(p2.rd_mm2[:, 0], k[c] ** 2 * p1.rd_mm2[:, c], rtol=1e-6)
 
 
 def test_pressure_scaling_is_exact_similarity():

@@ -203,12 +203,13 @@ class SensorHeadSim:
     Parameters
     ----------
     media : SkinMedia, optional
-        Skin under the head (default :func:`nominal_media`, g = 0).
+        Skin under the head (default :func:`nominal_media`, g = 0.9).
     layout : FiberLayout, optional
     rng : int
         Seed for throughput, placement errors and noise.
     n_photons : int
-        Monte Carlo photons per channel (cached on disk).
+        Monte Carlo photons per channel, at least (the default skin's are
+        tabulated at 300 000: :mod:`dome_sim.sensor_head.profile_table`).
     vacuum_nominal_kpa : float
         Vacuum at which the skin has ``media`` (k = 1).
     pressure_coeff_per_kpa : float
@@ -227,7 +228,7 @@ class SensorHeadSim:
     """
 
     def __init__(self, media: SkinMedia | None = None, layout: FiberLayout | None = None,
-                 rng: int = 0, n_photons: int = 1_000_000, vacuum_nominal_kpa: float = 5.0,
+                 rng: int = 0, n_photons: int = 300_000, vacuum_nominal_kpa: float = 5.0,
                  pressure_coeff_per_kpa: float = 0.02, radius_error_mm: float = 0.01,
                  spot_shift_px=(0.0, 0.0), spot_jitter_px: float = 0.0,
                  throughput_spread: float = 0.1, led_counts_per_s=(5.0e9, 5.5e9, 6.5e9),

@@ -1,11 +1,16 @@
 """Skin media of the simulated sensor head and their fiber-averaged profiles.
 
 Each colour channel is a homogeneous half-space (sigma_a, sigma_s', g,
-eta = 1.38). Its radial profile comes only from the independent Monte Carlo
-of :mod:`dome_sim.photon` (never from a diffusion model), and is averaged
-over each detector fiber's core disk:
+eta = 1.38).  Skin scatters forward: g = 0.9 by default (Nickell et al.
+2000 measure 0.8-0.9; at g = 0 the diffusion models look 3-5 % better than
+on skin).  Its radial profile comes only from the independent Monte Carlo
+of :mod:`dome_sim.photon` (never from a diffusion model), traced once per
+reduced albedo at unit scale and tabulated for the default skin
+(:mod:`dome_sim.sensor_head.profile_table`), and is averaged over each
+detector fiber's core disk:
 
-* the MC tallies uniform 0.05 mm annuli; near a fiber at ``r0`` the
+* the MC tallies uniform annuli of 0.125 transport mean free paths (0.04 mm
+  in fair red skin); near a fiber at ``r0`` the
   profile is smoothed by a weighted quadratic fit of ``log R`` over the
   annuli within ``0.15 r0 + core radius`` (the far tail has few photons
   per annulus); the fit's curvature term keeps the smoothing bias under
@@ -18,14 +23,17 @@ head; compression by a factor ``1/k`` multiplies the density of absorbers
 and scatterers, i.e. every coefficient, by ``k``. A medium with all
 coefficients times ``k`` has exactly ``R_k(r) = k^2 R(k r)`` (the
 photon-transport scaling tested in ``test_photon_transport.py``), so one
-MC run serves every pressure. ``k = 1 + c (p - p_nominal)`` with ``c`` a
-few % per kPa; sigma_tr scales by ``k``.
+MC run serves every pressure (and every sigma_tr at one albedo: the run is
+at sigma_t' = 1 mm^-1). ``k = 1 + c (p - p_nominal)`` with ``c`` a few % per
+kPa; sigma_tr scales by ``k``.
 
 References
 ----------
 .. [1] T. Weyrich et al., SIGGRAPH 2006, Sec. 5.4, Eq. 15, Table 1.
 .. [2] L. Wang, S. L. Jacques, L. Zheng, "MCML", Comput. Methods Programs
    Biomed. 47 (1995).
+.. [3] S. Nickell et al., "Anisotropy of light propagation in human skin",
+   Phys. Med. Biol. 45 (2000) 2873-2886.
 """
 
 from __future__ import annotations
@@ -34,11 +42,11 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from dome_sim.photon import simulate_pencil_beam
+from dome_sim.sensor_head.profile_table import UNIT_R_MAX, reduced_albedo, unit_profile
 from skin_model.subsurface import SIGMA_TR_AVG, scattering_from_albedo, sigma_tr
 
 __all__ = ["SkinMedia", "nominal_media", "draw_site_media", "TABLE1", "FiberProfileTruth",
-           "fiber_averaged_profile"]
+           "fiber_averaged_profile", "SKIN_G"]
 
 # Weyrich 2006, Table 1: mean and variance of sigma_tr (mm^-1), r/g/b.
 TABLE1 = {
@@ -46,8 +54,8 @@ TABLE1 = {
     "forehead": ((0.5443, 0.9831, 1.5499), (0.0756, 0.1696, 0.2607)),
     "neck": ((0.6911, 1.2488, 1.9159), (0.2351, 0.3686, 0.4230)),
 }
-R_MAX_MM, N_BINS = 16.0, 320  # one MC tally (0.05 mm annuli) serves every pressure
 ALPHA_AVG_FAIR = (0.60, 0.42, 0.30)  # average diffuse albedo of fair skin, r/g/b
+SKIN_G = 0.9  # Henyey-Greenstein anisotropy of skin (Nickell 2000: 0.8-0.9)
 
 
 @dataclass(frozen=True)
@@ -66,7 +74,7 @@ class SkinMedia:
 
     sigma_a: np.ndarray
     sigma_s_prime: np.ndarray
-    g: float = 0.0
+    g: float = SKIN_G
     eta: float = 1.38
 
     @property
@@ -79,14 +87,14 @@ class SkinMedia:
         return SkinMedia(self.sigma_a * k, self.sigma_s_prime * k, self.g, self.eta)
 
 
-def nominal_media(g: float = 0.0, alpha_avg=ALPHA_AVG_FAIR, sigma_tr_mm=SIGMA_TR_AVG) -> SkinMedia:
+def nominal_media(g: float = SKIN_G, alpha_avg=ALPHA_AVG_FAIR, sigma_tr_mm=SIGMA_TR_AVG) -> SkinMedia:
     """Skin at the paper's sigma_tr_avg and a fair-skin albedo (Sec. 5.4 inversion)."""
     sa, ssp = scattering_from_albedo(np.asarray(alpha_avg, float), np.asarray(sigma_tr_mm, float))
     return SkinMedia(np.asarray(sa), np.asarray(ssp), float(g))
 
 
 def draw_site_media(rng: np.random.Generator, site: str, alpha_avg=ALPHA_AVG_FAIR,
-                    g: float = 0.0) -> SkinMedia:
+                    g: float = SKIN_G) -> SkinMedia:
     """One subject's media at a site, sigma_tr drawn to match Table 1.
 
     sigma_tr per channel is log-normal with the mean and variance of
@@ -150,7 +158,7 @@ def fiber_averaged_profile(
     radius_mm: np.ndarray,
     core_radius_mm: float,
     k_density: float = 1.0,
-    n_photons: int = 1_000_000,
+    n_photons: int = 300_000,
     rng: int = 0,
     cache_dir=None,
 ) -> FiberProfileTruth:
@@ -167,27 +175,28 @@ def fiber_averaged_profile(
     k_density : float
         Compression factor: coefficients times ``k`` (``R_k(r) = k^2 R(k r)``).
     n_photons, rng, cache_dir
-        Passed to :func:`dome_sim.photon.simulate_pencil_beam` (cached).
+        Passed to :func:`~dome_sim.sensor_head.profile_table.unit_profile`
+        (the table, else the Monte Carlo, cached).
 
     Returns
     -------
     FiberProfileTruth
     """
-    r = np.asarray(radius_mm, dtype=np.float64) * k_density  # lengths shrink by 1/k
-    a = core_radius_mm * k_density
-    n_ch = np.asarray(media.sigma_a).size
-    rd = np.empty((r.size, n_ch))
-    rel = np.empty((r.size, n_ch))
-    if r.max() + a > 0.9 * R_MAX_MM:
-        raise ValueError(f"fibers beyond {0.9 * R_MAX_MM} mm (after compression) are not tallied")
-    for c in range(n_ch):
-        p = simulate_pencil_beam(
-            float(media.sigma_a[c]), float(media.sigma_s_prime[c]) / (1.0 - media.g),
-            g=media.g, eta=media.eta, n_photons=n_photons, rng=rng,
-            r_max_mm=R_MAX_MM, n_bins=N_BINS, cache_dir=cache_dir)
-        for i, r0 in enumerate(r):
-            coef, rel[i, c] = _local_log_fit(p.r_mm, p.rd_mm2, p.rd_std_mm2, r0, 0.15 * r0 + a)
-            rd[i, c] = _disk_average(coef, r0, a)
+    sa = np.atleast_1d(np.asarray(media.sigma_a, dtype=np.float64))
+    ssp = np.atleast_1d(np.asarray(media.sigma_s_prime, dtype=np.float64))
+    radius = np.asarray(radius_mm, dtype=np.float64)
+    rd = np.empty((radius.size, sa.size))
+    rel = np.empty((radius.size, sa.size))
+    for c in range(sa.size):
+        # To unit scale: lengths times k sigma_t' (compression shrinks them by 1/k).
+        scale = k_density * (sa[c] + ssp[c])
+        x, a = radius * scale, core_radius_mm * scale
+        if x.max() + a > 0.9 * UNIT_R_MAX:
+            raise ValueError(f"fibers beyond {0.9 * UNIT_R_MAX / scale:.1f} mm are not tallied for "
+                             f"sigma_t' = {sa[c] + ssp[c]:.3g} / mm at compression {k_density}")
+        p = unit_profile(reduced_albedo(sa[c], ssp[c]), media.g, media.eta, n_photons, rng, cache_dir)
+        for i, x0 in enumerate(x):
+            coef, rel[i, c] = _local_log_fit(p.r, p.rd, p.rd_std, x0, 0.15 * x0 + a)
+            rd[i, c] = _disk_average(coef, x0, a) * scale**2  # R_k(r) = k^2 R(k r)
         specular = p.specular
-    rd *= k_density**2  # R_k(r) = k^2 R(k r)
     return FiberProfileTruth(rd, (1.0 - specular) * rd, rel)
