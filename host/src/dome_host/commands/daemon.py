@@ -22,10 +22,13 @@ def register(nouns) -> None:
     serve.add_argument("--port", type=int, default=8750)
     serve.add_argument("--token", default=None,
                        help="bearer token (required off loopback; prefer $DOME_DAEMON_TOKEN)")
+    serve.add_argument("--stats-db", default=None, metavar="FOLDER",
+                       help="reflectance database (dome stats build) for the /stats browser page")
     serve.set_defaults(handler=daemon_serve)
 
 
 def daemon_serve(args) -> dict:
     from dome_host.daemon.server import serve
     return serve(args.store, host=args.host, port=args.port, token=args.token,
-                 rig_spec=rig_spec(args), rig_options=parse_options(args.rig_opt))
+                 rig_spec=rig_spec(args), rig_options=parse_options(args.rig_opt),
+                 stats_db=args.stats_db)

@@ -12,6 +12,8 @@
 ``POST /api/logout``     drop that cookie
 ``WS   /ws/state``       the state above, pushed whenever it changes
 ``GET  /openapi.json``   this API, its documents and its refusals (OpenAPI 3)
+``GET  /stats``          the reflectance database browser (:mod:`.stats_routes`)
+``GET  /api/stats/query`` a group's average parameters and albedo histograms
 =======================  ====================================================
 
 Every request passes :class:`dome_host.daemon.guard.RequestGuard` first
@@ -37,6 +39,7 @@ from dome_host.daemon.guard import RequestGuard, allowed_hosts, set_cookie_heade
 from dome_host.daemon.models import (UID_PREFIX, AbortReply, CaptureBody, ErrorReply, LoginBody,
                                      LoginReply, SessionList, SessionRow, StartReply, StateReply)
 from dome_host.daemon.service import DaemonService, SessionNotFound
+from dome_host.daemon.stats_routes import add_stats_routes
 from dome_host.errors import EXIT_DATA, EXIT_USAGE, DomeError, UsageError
 
 DASHBOARD = Path(__file__).resolve().parent.parent / "dashboard"
@@ -75,8 +78,9 @@ def _sentence(errors: list[dict]) -> str:
 
 
 def create_app(service: DaemonService, token: str | None = None,
-               allowed_hosts=None) -> RequestGuard:
-    """The API behind its guard; ``allowed_hosts`` default to the host and port of ``service.url``."""
+               allowed_hosts=None, stats_records: list | None = None) -> RequestGuard:
+    """The API behind its guard; ``allowed_hosts`` default to the host and port of ``service.url``;
+    ``stats_records`` is the reflectance database the browser page queries (None: none loaded)."""
     app = FastAPI(title="facedome daemon", version="1", docs_url=None, redoc_url=None,
                   description="The acquisition daemon of one dome: start, watch and abort captures. "
                               "Only the daemon's own Host and Origin are served; with a token, "
@@ -168,6 +172,7 @@ def create_app(service: DaemonService, token: str | None = None,
         except (WebSocketDisconnect, RuntimeError):
             return
 
+    add_stats_routes(app, stats_records, GUARDED)
     app.mount("/static", StaticFiles(directory=DASHBOARD), name="static")
     if allowed_hosts is None:
         allowed_hosts = hosts_of_url(service.url)

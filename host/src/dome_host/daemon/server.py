@@ -20,6 +20,7 @@ import time
 import uvicorn
 
 from dome_host.daemon.app import create_app
+from dome_host.daemon.stats_routes import load_records
 from dome_host.daemon.guard import allowed_hosts, host_port
 from dome_host.daemon.service import DaemonService
 from dome_host.errors import HardwareError, UsageError
@@ -71,17 +72,18 @@ def free_port(host: str = DEFAULT_HOST) -> int:
 
 
 def build(store, host: str, port: int, token: str | None, rig_spec: str | None,
-          rig_options: dict | None = None):
+          rig_options: dict | None = None, stats_db=None):
     token = resolve_token(host, token)
     url = f"http://{host_port(host, port)}"
+    records = load_records(stats_db) if stats_db is not None else None
     service = DaemonService(store, rig_spec, rig_options, url=url)
-    return service, create_app(service, token, allowed_hosts(host, port))
+    return service, create_app(service, token, allowed_hosts(host, port), records)
 
 
 def serve(store, host: str = DEFAULT_HOST, port: int = DEFAULT_PORT, token: str | None = None,
-          rig_spec: str | None = None, rig_options: dict | None = None) -> dict:
+          rig_spec: str | None = None, rig_options: dict | None = None, stats_db=None) -> dict:
     """Serve until interrupted (SIGINT/SIGTERM); a running capture is aborted first."""
-    service, app = build(store, host, port, token, rig_spec, rig_options)
+    service, app = build(store, host, port, token, rig_spec, rig_options, stats_db)
     sock = listen(host, port)
     print(f"dome daemon: serving {service.url} (store {service.store}, rig {rig_spec or 'none'})",
           flush=True)
@@ -101,11 +103,12 @@ class BackgroundServer:
     """The daemon on a thread of this process (tests, and embedding it in a tool)."""
 
     def __init__(self, store, rig_spec: str | None, rig_options: dict | None = None,
-                 host: str = DEFAULT_HOST, port: int | None = None, token: str | None = None):
+                 host: str = DEFAULT_HOST, port: int | None = None, token: str | None = None,
+                 stats_db=None):
         # bound here and handed to uvicorn, so a port of 0 is this server's own from the start
         self._socket = listen(host, port or 0)
         port = self._socket.getsockname()[1]
-        self.service, app = build(store, host, port, token, rig_spec, rig_options)
+        self.service, app = build(store, host, port, token, rig_spec, rig_options, stats_db)
         self.url = self.service.url
         self._server = uvicorn.Server(uvicorn.Config(app, host=host, port=port, log_level="warning",
                                                      lifespan="off"))

@@ -1,0 +1,67 @@
+"""The reflectance database browser: what the paper's applet did, served by the daemon.
+
+Weyrich 2006, Sec. 7: "an interactive applet that outputs average parameter
+values and histograms based on user choice for gender, age, and skin type".
+
+=======================  ====================================================
+``GET /stats``           the browser page (self-contained: no network needed)
+``GET /api/stats/query`` the averages and albedo histograms of a group
+=======================  ====================================================
+
+The database (``dome stats build``) is read once when the daemon starts; a
+query only filters the records in memory and averages them.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Literal
+
+from fastapi import FastAPI, Query
+from fastapi.responses import HTMLResponse, JSONResponse
+
+from dome_host.errors import EXIT_DATA, DomeError
+
+PAGE = Path(__file__).resolve().parent.parent / "dashboard" / "stats.html"
+CONDITION = Literal["normal", "cold", "hot", "sweaty", "makeup", "lotion", "powder"]
+
+
+def load_records(folder) -> list:
+    """The database's records, or a DomeError saying what to do."""
+    from skin_model.stats.database import read_database
+    try:
+        return read_database(folder)
+    except (OSError, ValueError) as err:
+        raise DomeError(f"cannot load the reflectance database: {err}",
+                        hint="give --stats-db a folder written by dome stats build") from err
+
+
+def add_stats_routes(app: FastAPI, records: list | None, responses: dict) -> None:
+    """``/stats`` and ``/api/stats/query`` over ``records`` (None: no database loaded)."""
+    from skin_model.stats.query import Query as GroupQuery
+    from skin_model.stats.query import select, summarise
+
+    page = PAGE.read_bytes()
+
+    @app.get("/stats", response_class=HTMLResponse, summary="the reflectance database browser",
+             responses={200: {"content": {"text/html": {}}, "description": "the browser page"},
+                        **responses})
+    async def stats_page():
+        return HTMLResponse(page, headers={"cache-control": "no-store"})
+
+    @app.get("/api/stats/query", summary="average parameters and histograms of a group",
+             responses={**responses, 404: {"description": "the daemon has no database loaded"}})
+    async def stats_query(gender: Literal["M", "F"] | None = None,
+                          age_min: float | None = Query(None, ge=0, le=130),
+                          age_max: float | None = Query(None, ge=0, le=130),
+                          skin_type: int | None = Query(None, ge=1, le=6),
+                          condition: CONDITION | None = None):
+        if records is None:
+            return JSONResponse({"ok": False, "error": "no reflectance database is loaded",
+                                 "hint": "start the daemon with --stats-db FOLDER "
+                                         "(from dome stats build)", "code": EXIT_DATA},
+                                status_code=404)
+        group = select(records, GroupQuery(gender=gender, age_min_years=age_min,
+                                           age_max_years=age_max, skin_type=skin_type,
+                                           condition=condition))
+        return {"ok": True, "database_subjects": len(records), **summarise(group)}
