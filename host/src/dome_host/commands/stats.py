@@ -12,7 +12,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
-from dome_host.commands.capture import add_store_argument
+from dome_host.commands.options import add_store_argument
 from dome_host.errors import DomeError, UsageError
 
 
