@@ -126,7 +126,7 @@ def _raw(url: str, head: bytes, chunks, pause_s: float = 0.0) -> tuple[bytes, in
                 break
             sent += len(chunk)
             time.sleep(pause_s)
-        sock.setblocking(True)
+        sock.settimeout(REPLY_WITHIN_S)
         deadline = time.monotonic() + REPLY_WITHIN_S
         while b"\r\n\r\n" not in reply and time.monotonic() < deadline:
             try:

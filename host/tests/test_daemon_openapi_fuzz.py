@@ -11,10 +11,11 @@ breaking requests refused.  A generated capture that is valid does start
 LED off, the session kept as ``incomplete``, and the next case finds the
 daemon idle.
 
-Bounds: :data:`EXAMPLES` cases per operation and mode, no shrinking of a
-failure beyond Hypothesis' own, and a wall-clock budget :data:`BUDGET_S`
-that stops generating (the count actually run is reported and must reach
-:data:`MIN_REQUESTS`).  ``pytest -s`` prints the count; docs/operator-guide.md
+Bounds: :data:`EXAMPLES` cases per operation and mode (derandomized, so a
+run is repeatable), and a wall-clock budget :data:`BUDGET_S` shared out in
+proportion to them, after which an operation stops sending (the count
+actually sent is reported and must reach :data:`MIN_REQUESTS`, with every
+operation reached).  ``pytest -s`` prints the count; docs/operator-guide.md
 records a run.
 """
 
@@ -64,9 +65,12 @@ def test_the_openapi_document_survives_a_fuzz_with_no_5xx_and_no_schema_violatio
         schema = schemathesis.openapi.from_url(daemon.url + "/openapi.json")
         operations = [result.ok() for result in schema.get_all_operations()]
         assert len(operations) >= 8, [op.label for op in operations]
+        total = 2 * sum(EXAMPLES.get(op.label, DEFAULT_EXAMPLES) for op in operations)
         for operation in operations:
             for mode in (GenerationMode.POSITIVE, GenerationMode.NEGATIVE):
                 examples = EXAMPLES.get(operation.label, DEFAULT_EXAMPLES)
+                # each operation and mode gets its share of the budget, so a slow one cannot starve the rest
+                stop_at = time.monotonic() + BUDGET_S * examples / total
 
                 @settings(max_examples=examples, deadline=None, database=None, derandomize=True,
                           suppress_health_check=list(HealthCheck),
@@ -74,7 +78,7 @@ def test_the_openapi_document_survives_a_fuzz_with_no_5xx_and_no_schema_violatio
                 @given(case=operation.as_strategy(generation_mode=mode))
                 def fuzz(case):
                     nonlocal started
-                    if time.monotonic() - t0 > BUDGET_S:
+                    if time.monotonic() > stop_at:
                         return
                     response = case.call(base_url=daemon.url, timeout=ABORT_WAIT_S)
                     statuses[response.status_code] += 1
@@ -93,8 +97,6 @@ def test_the_openapi_document_survives_a_fuzz_with_no_5xx_and_no_schema_violatio
                 except Unsatisfiable:
                     # nothing of this operation can be broken (no parameters, no body): nothing to send
                     assert mode is GenerationMode.NEGATIVE, operation.label
-                print(f"{operation.label} [{mode.value}]: {time.monotonic() - t0:.1f} s, "
-                      f"{per_operation[operation.label]} requests so far")
     requests = sum(statuses.values())
     wall_s = time.monotonic() - t0
     report = (f"OpenAPI fuzz: {requests} requests in {wall_s:.1f} s, {started} captures started and "
@@ -105,3 +107,4 @@ def test_the_openapi_document_survives_a_fuzz_with_no_5xx_and_no_schema_violatio
     assert not failures, report + "\n" + "\n".join(failures[:10])
     assert not any(s >= 500 for s in statuses), report
     assert requests >= MIN_REQUESTS, report
+    assert all(per_operation[op.label] for op in operations), report
