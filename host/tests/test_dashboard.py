@@ -17,6 +17,7 @@ import pytest
 
 from dome_host.catalog import Catalog
 from dome_host.daemon.server import BackgroundServer
+from dome_host.protocol.dictionary import CONSTANTS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -98,6 +99,9 @@ def test_with_a_token_the_browser_logs_in_once_and_the_dashboard_runs_on_the_coo
         page.wait_for_function("['aborted', 'complete'].includes(document.querySelector('#phase').textContent)",
                                timeout=15_000)
         daemon.service.wait(10)
+        page.goto(daemon.url + "/docs")                                 # the API page, on the cookie too
+        page.wait_for_selector("h2:has-text('POST /api/capture')", timeout=10_000)
+        assert f"items.maximum={CONSTANTS['max_led_on_us']}" in page.inner_text("#api")
         # the token in the address, once: the browser keeps the cookie and the address drops the token
         other = page.context.browser.new_page()
         try:

@@ -12,6 +12,7 @@
 ``POST /api/logout``     drop that cookie
 ``WS   /ws/state``       the state above, pushed whenever it changes
 ``GET  /openapi.json``   this API, its documents and its refusals (OpenAPI 3)
+``GET  /docs``           that document as a page (no CDN)
 =======================  ====================================================
 
 Every request passes :class:`dome_host.daemon.guard.RequestGuard` first
@@ -108,6 +109,12 @@ def create_app(service: DaemonService, token: str | None = None,
     async def index(token: str | None = Query(None, max_length=500,
                                               description="the daemon's token, traded for a cookie")):
         return HTMLResponse(page, headers={"cache-control": "no-store"})
+
+    api_page = (DASHBOARD / "api.html").read_bytes()
+
+    @app.get("/docs", response_class=HTMLResponse, include_in_schema=False)
+    async def docs():
+        return HTMLResponse(api_page, headers={"cache-control": "no-store"})
 
     @app.get("/api/state", response_model=StateReply, responses=GUARDED)
     async def state():

@@ -29,7 +29,7 @@ import ipaddress
 import json
 import os
 import socket
-from http.cookies import SimpleCookie
+from http.cookies import CookieError, SimpleCookie
 from pathlib import Path
 from urllib.parse import parse_qs
 
@@ -163,7 +163,7 @@ class RequestGuard:
         jar = SimpleCookie()
         try:
             jar.load(headers.get(b"cookie", b"").decode("latin-1"))
-        except Exception:        # a malformed Cookie header is just no cookie
+        except CookieError:      # a malformed Cookie header is just no cookie
             return False
         morsel = jar.get(COOKIE)
         return morsel is not None and hmac.compare_digest(morsel.value.encode(), self.cookie)
