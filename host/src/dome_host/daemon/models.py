@@ -179,6 +179,16 @@ class SessionRef(BaseModel):
     subject: str
 
 
+class ControllerFound(BaseModel):
+    """What the controller was found doing when the capture began (empty before one has)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    state: int | None = None
+    cleared_shutdown: str | None = None
+    aborted_plan: bool = False
+
+
 class CaptureState(BaseModel):
     model_config = ConfigDict(populate_by_name=True)
 
@@ -195,7 +205,7 @@ class CaptureState(BaseModel):
     vacuum_kpa: list[tuple[float, float]]
     vacuum_available: bool
     faults: list[Fault]
-    controller: dict[str, Any]
+    controller: ControllerFound
     version: Count
 
 
@@ -225,21 +235,53 @@ class StateReply(BaseModel):
     last_error: LastError | None
 
 
+class CalibrationOverride(BaseModel):
+    """A capture on a stale or missing calibration, as overridden (the reason is recorded)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    reason: str
+    time: str
+    age_hours: float | None = None
+    valid_hours: float | None = None
+
+
+class ValidationReport(BaseModel):
+    """``dome session validate`` of one folder (:func:`dome_host.session.validate.validate_session`)."""
+
+    model_config = ConfigDict(extra="allow")
+
+    ok: bool
+    session: str
+    uid: str | None
+    status: str | None
+    expected: Count
+    stored: Count
+    missing: Count
+    duplicated: Count
+    corrupt: Count
+    foreign: Count
+    bad_ledger_lines: Count
+    unrecorded_chunks: Count
+    missing_frames: list[tuple[str, int]]
+    problems: list[str]
+
+
 class SessionRow(BaseModel):
     """A catalog row (``validation`` only when asked for, ``folder`` on a single session)."""
 
     uid: str
     subject: str
     time: str
-    status: str
+    status: str = Field(description="capturing, complete or incomplete")
     calibration_uid: str | None
-    calibration_override: dict[str, Any] | None
+    calibration_override: CalibrationOverride | None
     path: str
     frames: int | None
     missing: int | None
     updated: str
     folder: str | None = None
-    validation: dict[str, Any] | None = None
+    validation: ValidationReport | None = None
 
 
 class SessionList(BaseModel):
