@@ -50,7 +50,8 @@ def _error(description: str) -> dict:
 
 
 GUARDED = {401: _error("no token or session cookie (only when the daemon has a token)"),
-           403: _error("a Host or Origin other than the daemon's own")}
+           403: _error("a Host or Origin other than the daemon's own"),
+           503: _error("the store or the rig cannot be reached (what and what to do in 'hint')")}
 WITH_BODY = {**GUARDED, 413: _error("the body is larger than the daemon reads"),
              415: _error("the body is not application/json"),
              422: _error("the body is not JSON, or not a valid request (what and where in 'detail')")}
@@ -122,8 +123,7 @@ def create_app(service: DaemonService, token: str | None = None,
 
     @app.post("/api/capture", response_model=StartReply,
               responses={**WITH_BODY, 404: _error("no session, or several, match the resume reference"),
-                         409: _error("a capture runs already, or the calibration is stale or missing"),
-                         503: _error("the store cannot be read or written")})
+                         409: _error("a capture runs already, or the calibration is stale or missing")})
     async def capture(body: CaptureBody):
         return service.start_capture(body.to_request())
 

@@ -117,7 +117,7 @@ class DaemonService:
             raise SessionNotFound(err.message, hint=err.hint) from None
         except (OSError, ValueError, KeyError) as exc:
             raise SessionNotFound(f"no session folder can be found at {ref!r}: {exc}",
-                             hint="give a session's uid prefix (GET /api/sessions lists them)") from None
+                                  hint="give a session's uid prefix (GET /api/sessions lists them)") from None
 
     def session(self, ref: str, validate: bool = False) -> dict:
         row = self._find(ref)
