@@ -14,9 +14,9 @@ from starlette.websockets import WebSocketDisconnect
 
 from dome_host.catalog import Catalog
 from dome_host.daemon.app import create_app
-from dome_host.daemon.server import BackgroundServer, is_loopback, resolve_token
+from dome_host.daemon.server import BackgroundServer, is_loopback, resolve_token, serve
 from dome_host.daemon.service import DaemonService
-from dome_host.errors import UsageError
+from dome_host.errors import HardwareError, UsageError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -58,6 +58,16 @@ def test_only_loopback_may_go_without_a_token():
     assert resolve_token("0.0.0.0", TOKEN) == TOKEN
     with pytest.raises(UsageError, match="shorter"):
         resolve_token("0.0.0.0", "short")
+
+
+def test_a_busy_port_is_reported_before_the_daemon_says_it_serves(tmp_path, capsys):
+    import socket
+    with socket.socket() as holder:
+        holder.bind(("127.0.0.1", 0))
+        holder.listen()
+        with pytest.raises(HardwareError, match="cannot listen"):
+            serve(tmp_path, port=holder.getsockname()[1])
+    assert "serving" not in capsys.readouterr().out
 
 
 def test_with_a_token_every_request_needs_the_bearer_header(tmp_path):
