@@ -6,17 +6,20 @@ operation of ``/openapi.json`` schemathesis generates requests that fit the
 schema (positive) and requests that break it (negative), sends them over
 the socket and checks each answer with its default checks: no 5xx, every
 status code, content type, header and body as the document says, schema-
-breaking requests refused.  A generated capture that is valid does start
-(that is the point), so each one is aborted and waited for at once: every
-LED off, the session kept as ``incomplete``, and the next case finds the
-daemon idle.
+breaking requests refused.  Then schema-generated capture bodies that the
+request model accepts must be accepted by the daemon too.  A valid capture
+does start (that is the point), so each one is aborted and waited for at
+once: every LED off, its session kept (``incomplete``, or ``complete`` if the
+few frames were in first), and the next case
+finds the daemon idle.  A second test fuzzes a daemon with a token, without
+it (only 401, a login excepted) and with it.
 
 Bounds: :data:`EXAMPLES` cases per operation and mode (derandomized, so a
 run is repeatable), and a wall-clock budget :data:`BUDGET_S` shared out in
 proportion to them, after which an operation stops sending (the count
 actually sent is reported and must reach :data:`MIN_REQUESTS`, with every
-operation reached).  ``pytest -s`` prints the count; docs/operator-guide.md
-records a run.
+operation reached).  ``pytest -s`` prints the counts; the assertion
+messages carry them too; docs/operator-guide.md records a run.
 """
 
 from __future__ import annotations
@@ -34,7 +37,10 @@ from hypothesis.errors import Unsatisfiable
 from schemathesis import GenerationMode
 from schemathesis.specs.openapi.checks import positive_data_acceptance
 
+from pydantic import ValidationError
+
 from dome_host.catalog import Catalog
+from dome_host.daemon.models import CaptureBody
 from dome_host.daemon.server import BackgroundServer
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
@@ -42,69 +48,140 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 pytestmark = pytest.mark.slow
 RIG = "test_session_cli_rigs:sim_rig"
 SMALL_RIG = {"n_leds": 3, "n_cameras": 1, "size_px": 8}
+VALID_CAPTURES = 12                     # of those, bodies the model accepts: each starts a capture
+START_WEIGHT = 5                        # a capture started (and aborted) costs about five refusals
 EXAMPLES = {"POST /api/capture": 60}    # the operation with the most to validate gets the most cases
 DEFAULT_EXAMPLES = 15
 BUDGET_S = 45.0                         # the fuzz stops generating after this; < 60 s on 2 loaded cores
 MIN_REQUESTS = 150                      # fewer than this in the budget would not be a fuzz worth the name
 ABORT_WAIT_S = 30.0
+TOKEN = "a-long-enough-fuzz-token"
+TOKEN_BUDGET_S = 16.0                   # the token run repeats the guard's two answers, not the models
+TOKEN_EXAMPLES = 4
+MIN_TOKEN_REQUESTS = 20
 # JSON Schema cannot say "settle + exposure fits the period", "LEDs x exposures <= max_steps" or
 # "subject required unless resume": a body can fit the document and still be a plan the firmware
 # refuses, which the daemon answers with 422 and a sentence.  Every other check stays on.
 EXCLUDED = {"POST /api/capture": [positive_data_acceptance]}
 
 
-def test_the_openapi_document_survives_a_fuzz_with_no_5xx_and_no_schema_violation(tmp_path):
-    Catalog(tmp_path).add_calibration("cal", dt.datetime.now(dt.timezone.utc).isoformat(), 24.0,
-                                      "calibration/x")
-    statuses: Counter = Counter()
-    per_operation: Counter = Counter()
-    failures: list[str] = []
-    started = 0
-    t0 = time.monotonic()
-    with BackgroundServer(tmp_path, RIG, SMALL_RIG) as daemon:
-        schema = schemathesis.openapi.from_url(daemon.url + "/openapi.json")
-        operations = [result.ok() for result in schema.get_all_operations()]
-        assert len(operations) >= 8, [op.label for op in operations]
-        total = 2 * sum(EXAMPLES.get(op.label, DEFAULT_EXAMPLES) for op in operations)
-        for operation in operations:
+class Fuzz:
+    """One fuzz of a running daemon: every operation, positive and negative, within a time budget."""
+
+    def __init__(self, daemon, budget_s: float, examples: dict, default_examples: int,
+                 headers: dict | None = None, load_headers: dict | None = None):
+        self.daemon, self.budget_s, self.headers = daemon, budget_s, headers
+        self.examples, self.default_examples = examples, default_examples
+        self.statuses: Counter = Counter()
+        self.per_operation: Counter = Counter()
+        self.answers: Counter = Counter()            # (operation, status code) -> count
+        self.failures: list[str] = []
+        self.started = 0
+        self.wall_s = 0.0
+        schema = schemathesis.openapi.from_url(daemon.url + "/openapi.json", headers=load_headers or headers or {})
+        self.operations = [result.ok() for result in schema.get_all_operations()]
+
+    def run(self, valid_captures: int = 0) -> "Fuzz":
+        """Fuzz every operation; then ``valid_captures`` schema-generated capture bodies the model accepts."""
+        t0 = time.monotonic()
+        count = lambda op: self.examples.get(op.label, self.default_examples)   # noqa: E731
+        total = 2 * sum(count(op) for op in self.operations) + START_WEIGHT * valid_captures
+        share = lambda n: time.monotonic() + self.budget_s * n / total          # noqa: E731
+        for operation in self.operations:
             for mode in (GenerationMode.POSITIVE, GenerationMode.NEGATIVE):
-                examples = EXAMPLES.get(operation.label, DEFAULT_EXAMPLES)
                 # each operation and mode gets its share of the budget, so a slow one cannot starve the rest
-                stop_at = time.monotonic() + BUDGET_S * examples / total
+                self._one(operation, mode, count(operation), share(count(operation)))
+            if operation.label == "POST /api/capture" and valid_captures:
+                # the document cannot hold the plan rules (EXCLUDED), so most schema-valid bodies are
+                # refused; these are the ones the model accepts, and each must start (or meet a 409)
+                self._one(operation, GenerationMode.POSITIVE, valid_captures,
+                          share(START_WEIGHT * valid_captures),
+                          keep=accepted_by_the_model, excluded=[])
+        self.wall_s = time.monotonic() - t0
+        return self
 
-                @settings(max_examples=examples, deadline=None, database=None, derandomize=True,
-                          suppress_health_check=list(HealthCheck),
-                          phases=[Phase.explicit, Phase.generate])
-                @given(case=operation.as_strategy(generation_mode=mode))
-                def fuzz(case):
-                    nonlocal started
-                    if time.monotonic() > stop_at:
-                        return
-                    response = case.call(base_url=daemon.url, timeout=ABORT_WAIT_S)
-                    statuses[response.status_code] += 1
-                    per_operation[operation.label] += 1
-                    if daemon.service.busy:          # a valid capture started: stop it at once
-                        started += 1
-                        daemon.service.abort()
-                        assert daemon.service.wait(ABORT_WAIT_S), "an aborted capture did not stop"
-                    try:
-                        case.validate_response(response, excluded_checks=EXCLUDED.get(operation.label))
-                    except Exception as exc:         # collected, so one report lists them all
-                        failures.append(f"{operation.label} [{mode.value}]: {exc}"[:2000])
+    def _one(self, operation, mode, examples: int, stop_at: float, keep=None, excluded=None) -> None:
+        daemon = self.daemon
+        strategy = operation.as_strategy(generation_mode=mode)
+        if keep is not None:
+            strategy = strategy.filter(keep)
+        excluded = EXCLUDED.get(operation.label) if excluded is None else excluded
 
-                try:
-                    fuzz()
-                except Unsatisfiable:
-                    # nothing of this operation can be broken (no parameters, no body): nothing to send
-                    assert mode is GenerationMode.NEGATIVE, operation.label
-    requests = sum(statuses.values())
-    wall_s = time.monotonic() - t0
-    report = (f"OpenAPI fuzz: {requests} requests in {wall_s:.1f} s, {started} captures started and "
-              f"aborted, status codes {dict(sorted(statuses.items()))}, per operation "
-              f"{dict(per_operation)}, {sum(n for s, n in statuses.items() if s >= 500)} 5xx, "
-              f"{len(failures)} check failures")
-    print(report)
-    assert not failures, report + "\n" + "\n".join(failures[:10])
-    assert not any(s >= 500 for s in statuses), report
-    assert requests >= MIN_REQUESTS, report
-    assert all(per_operation[op.label] for op in operations), report
+        @settings(max_examples=examples, deadline=None, database=None, derandomize=True,
+                  suppress_health_check=list(HealthCheck), phases=[Phase.explicit, Phase.generate])
+        @given(case=strategy)
+        def fuzz(case):
+            if time.monotonic() > stop_at:
+                return
+            response = case.call(base_url=daemon.url, headers=self.headers, timeout=ABORT_WAIT_S)
+            self.statuses[response.status_code] += 1
+            self.per_operation[operation.label] += 1
+            self.answers[operation.label, response.status_code] += 1
+            if daemon.service.busy:          # a valid capture started: stop it at once
+                self.started += 1
+                daemon.service.abort()
+                assert daemon.service.wait(ABORT_WAIT_S), "an aborted capture did not stop"
+            try:
+                case.validate_response(response, headers=self.headers, excluded_checks=excluded)
+            except Exception as exc:         # collected, so one report lists them all
+                self.failures.append(f"{operation.label} [{mode.value}]: {exc}"[:2000])
+
+        try:
+            fuzz()
+        except Unsatisfiable:
+            # nothing of this operation can be broken (no parameters, no body): nothing to send
+            assert mode is GenerationMode.NEGATIVE, operation.label
+
+    @property
+    def requests(self) -> int:
+        return sum(self.statuses.values())
+
+    def report(self, name: str) -> str:
+        return (f"OpenAPI fuzz ({name}): {self.requests} requests in {self.wall_s:.1f} s, {self.started} "
+                f"captures started and aborted, status codes {dict(sorted(self.statuses.items()))}, per "
+                f"operation {dict(self.per_operation)}, "
+                f"{sum(n for s, n in self.statuses.items() if s >= 500)} 5xx, {len(self.failures)} check failures")
+
+    def check(self, name: str, min_requests: int) -> None:
+        report = self.report(name)
+        print(report)
+        assert not self.failures, report + "\n" + "\n".join(self.failures[:10])
+        assert not any(s >= 500 for s in self.statuses), report
+        assert self.requests >= min_requests, report
+        assert all(self.per_operation[op.label] for op in self.operations), report
+
+
+def accepted_by_the_model(case) -> bool:
+    try:
+        CaptureBody.model_validate(case.body)
+    except ValidationError:
+        return False
+    return True
+
+
+def fresh_store(path: Path) -> Path:
+    Catalog(path).add_calibration("cal", dt.datetime.now(dt.timezone.utc).isoformat(), 24.0, "calibration/x")
+    return path
+
+
+def test_the_openapi_document_survives_a_fuzz_with_no_5xx_and_no_schema_violation(tmp_path):
+    with BackgroundServer(fresh_store(tmp_path), RIG, SMALL_RIG) as daemon:
+        fuzz = Fuzz(daemon, BUDGET_S, EXAMPLES, DEFAULT_EXAMPLES)
+        assert len(fuzz.operations) >= 8, [op.label for op in fuzz.operations]
+        fuzz.run(valid_captures=VALID_CAPTURES).check("loopback, no token", MIN_REQUESTS)
+        assert fuzz.started >= VALID_CAPTURES // 2, fuzz.report("loopback, no token")
+
+
+def test_with_a_token_the_fuzz_gets_only_401_without_it_and_the_documented_answers_with_it(tmp_path):
+    bearer = {"Authorization": f"Bearer {TOKEN}"}
+    with BackgroundServer(fresh_store(tmp_path), RIG, SMALL_RIG, token=TOKEN) as daemon:
+        anonymous = Fuzz(daemon, TOKEN_BUDGET_S / 2, {}, TOKEN_EXAMPLES, load_headers=bearer).run()
+        anonymous.check("a token, none sent", MIN_TOKEN_REQUESTS)
+        # only the login itself answers without the token: a wrong token (401) or a malformed body (422)
+        let_through = {(op, code) for (op, code) in anonymous.answers if code != 401}
+        assert {op for op, _ in let_through} <= {"POST /api/login"}, anonymous.report("a token, none sent")
+        assert not daemon.service.busy and not list(tmp_path.glob("sub-*"))
+        signed = Fuzz(daemon, TOKEN_BUDGET_S / 2, {}, TOKEN_EXAMPLES, headers=bearer).run()
+        signed.check("a token, Bearer sent", MIN_TOKEN_REQUESTS)
+        refused = {op for (op, code) in signed.answers if code == 401}
+        assert refused <= {"POST /api/login"}, signed.report("a token, Bearer sent")
