@@ -92,6 +92,10 @@ def test_with_a_token_the_browser_logs_in_once_and_the_dashboard_runs_on_the_coo
         assert page.evaluate("document.cookie") == ""                  # HttpOnly: no script reads it
         [cookie] = page.context.cookies()
         assert cookie["httpOnly"] and cookie["sameSite"] == "Strict" and token not in cookie["value"]
+        page.fill("#subject", "JohnSmith")                              # a name: the daemon says why not
+        page.click("#start button[type=submit]")
+        page.wait_for_function("document.querySelector('#message').textContent.includes('pseudonym')",
+                               timeout=10_000)
         page.fill("#subject", "S0006")
         page.click("#start button[type=submit]")
         page.wait_for_function("parseInt(document.querySelector('#frames').textContent) > 0", timeout=30_000)
