@@ -18,6 +18,7 @@ import pytest
 from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
 from dome_host.daemon.server import BackgroundServer
+from dome_host.protocol.dictionary import CONSTANTS
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 
@@ -91,6 +92,10 @@ def test_with_a_token_the_browser_logs_in_once_and_the_dashboard_runs_on_the_coo
         assert page.evaluate("document.cookie") == ""                  # HttpOnly: no script reads it
         [cookie] = page.context.cookies()
         assert cookie["httpOnly"] and cookie["sameSite"] == "Strict" and token not in cookie["value"]
+        page.fill("#subject", "JohnSmith")                              # a name: the daemon says why not
+        page.click("#start button[type=submit]")
+        page.wait_for_function("document.querySelector('#message').textContent.includes('pseudonym')",
+                               timeout=10_000)
         page.fill("#subject", "S0006")
         page.click("#start button[type=submit]")
         page.wait_for_function("parseInt(document.querySelector('#frames').textContent) > 0", timeout=30_000)
@@ -98,6 +103,9 @@ def test_with_a_token_the_browser_logs_in_once_and_the_dashboard_runs_on_the_coo
         page.wait_for_function("['aborted', 'complete'].includes(document.querySelector('#phase').textContent)",
                                timeout=15_000)
         daemon.service.wait(10)
+        page.goto(daemon.url + "/docs")                                 # the API page, on the cookie too
+        page.wait_for_selector("h2:has-text('POST /api/capture')", timeout=10_000)
+        assert f"items.maximum={CONSTANTS['max_led_on_us']}" in page.inner_text("#api")
         # the token in the address, once: the browser keeps the cookie and the address drops the token
         other = page.context.browser.new_page()
         try:

@@ -12,6 +12,7 @@
 ``POST /api/logout``     drop that cookie
 ``WS   /ws/state``       the state above, pushed whenever it changes
 ``GET  /openapi.json``   this API, its documents and its refusals (OpenAPI 3)
+``GET  /docs``           that document as a page (no CDN)
 ``GET  /stats``          the reflectance database browser (:mod:`.stats_routes`)
 ``GET  /api/stats/query`` a group's average parameters and albedo histograms
 =======================  ====================================================
@@ -52,7 +53,8 @@ def _error(description: str) -> dict:
 
 
 GUARDED = {401: _error("no token or session cookie (only when the daemon has a token)"),
-           403: _error("a Host or Origin other than the daemon's own")}
+           403: _error("a Host or Origin other than the daemon's own"),
+           503: _error("the store or the rig cannot be reached (what and what to do in 'hint')")}
 WITH_BODY = {**GUARDED, 413: _error("the body is larger than the daemon reads"),
              415: _error("the body is not application/json"),
              422: _error("the body is not JSON, or not a valid request (what and where in 'detail')")}
@@ -113,14 +115,19 @@ def create_app(service: DaemonService, token: str | None = None,
                                               description="the daemon's token, traded for a cookie")):
         return HTMLResponse(page, headers={"cache-control": "no-store"})
 
+    api_page = (DASHBOARD / "api.html").read_bytes()
+
+    @app.get("/docs", response_class=HTMLResponse, include_in_schema=False)
+    async def docs():
+        return HTMLResponse(api_page, headers={"cache-control": "no-store"})
+
     @app.get("/api/state", response_model=StateReply, responses=GUARDED)
     async def state():
         return service.state()
 
     @app.post("/api/capture", response_model=StartReply,
               responses={**WITH_BODY, 404: _error("no session, or several, match the resume reference"),
-                         409: _error("a capture runs already, or the calibration is stale or missing"),
-                         503: _error("the store cannot be read or written")})
+                         409: _error("a capture runs already, or the calibration is stale or missing")})
     async def capture(body: CaptureBody):
         return service.start_capture(body.to_request())
 
@@ -172,7 +179,8 @@ def create_app(service: DaemonService, token: str | None = None,
         except (WebSocketDisconnect, RuntimeError):
             return
 
-    add_stats_routes(app, stats_records, GUARDED)
+    add_stats_routes(app, stats_records, GUARDED,
+                     _error("a query parameter is not one of its values or out of its bounds"))
     app.mount("/static", StaticFiles(directory=DASHBOARD), name="static")
     if allowed_hosts is None:
         allowed_hosts = hosts_of_url(service.url)

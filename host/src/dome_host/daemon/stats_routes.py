@@ -36,8 +36,9 @@ def load_records(folder) -> list:
                         hint="give --stats-db a folder written by dome stats build") from err
 
 
-def add_stats_routes(app: FastAPI, records: list | None, responses: dict) -> None:
-    """``/stats`` and ``/api/stats/query`` over ``records`` (None: no database loaded)."""
+def add_stats_routes(app: FastAPI, records: list | None, responses: dict, invalid: dict) -> None:
+    """``/stats`` and ``/api/stats/query`` over ``records`` (None: no database loaded);
+    ``responses`` are the guard's answers, ``invalid`` the 422 of a bad query."""
     from skin_model.stats.query import Query as GroupQuery
     from skin_model.stats.query import select, summarise
 
@@ -50,7 +51,8 @@ def add_stats_routes(app: FastAPI, records: list | None, responses: dict) -> Non
         return HTMLResponse(page, headers={"cache-control": "no-store"})
 
     @app.get("/api/stats/query", summary="average parameters and histograms of a group",
-             responses={**responses, 404: {"description": "the daemon has no database loaded"}})
+             responses={**responses, 404: {"description": "the daemon has no database loaded"},
+                        422: invalid})
     async def stats_query(gender: Literal["M", "F"] | None = None,
                           age_min: float | None = Query(None, ge=0, le=130),
                           age_max: float | None = Query(None, ge=0, le=130),
