@@ -44,9 +44,13 @@ def add_stats_routes(app: FastAPI, records: list | None, responses: dict, invali
 
     page = PAGE.read_bytes()
 
+    as_json = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorReply"}}}
+    page_responses = {code: {"content": as_json, "description": r["description"]}
+                      for code, r in responses.items()}
+
     @app.get("/stats", response_class=HTMLResponse, summary="the reflectance database browser",
              responses={200: {"content": {"text/html": {}}, "description": "the browser page"},
-                        **responses})
+                        **page_responses})
     async def stats_page():
         return HTMLResponse(page, headers={"cache-control": "no-store"})
 
