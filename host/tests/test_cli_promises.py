@@ -279,3 +279,19 @@ def test_a_uid_where_a_folder_is_expected_says_so(tmp_path, capsys):
     assert code == EXIT_USAGE and "is not a session folder" in doc["error"]
     code, doc, _ = dome(capsys, "fiber", "measure", "--json", "--site", "cheek", "--session", "3f2a91c0", "--sim")
     assert code == EXIT_USAGE and "is not a session folder" in doc["error"]
+
+
+@pytest.mark.slow
+def test_a_corrupted_ledger_line_is_named_and_nothing_is_reshot(tmp_path, capsys):
+    code, doc, _ = dome(capsys, "capture", "run", "--json", "--store", tmp_path, "--subject", "S0001", *SIM,
+                        "--allow-stale-calibration", "test")
+    assert code == 0
+    ledger = Path(doc["session"]) / "events.jsonl"
+    lines = ledger.read_text().splitlines()
+    lines[2] = lines[2][:20] + "#"                     # a line damaged in the middle, not a torn tail
+    ledger.write_text("\n".join(lines) + "\n")
+    before = ledger.read_bytes()
+    for verb, extra in (("show", []), ("resume", SIM)):
+        code, reply, err = dome(capsys, "session", verb, "--json", "--store", tmp_path, doc["uid"][:8], *extra)
+        assert code == EXIT_DATA and "damaged line" in reply["error"] and "internal error" not in err
+    assert ledger.read_bytes() == before
