@@ -73,7 +73,10 @@ def main(argv: list[str] | None = None) -> int:
         return int(exc.code or 0)
     try:
         finish(args, " ".join(x for x in (args.noun, getattr(args, "verb", None)) if x))
-        result = args.handler(args)
+        try:
+            result = args.handler(args)
+        except OSError as exc:    # the disk or the file system said no: say which file, and what is kept
+            raise _os_error(exc) from exc
     except DomeError as err:
         print(f"dome: {err.message}", file=sys.stderr)
         if err.hint:
@@ -89,13 +92,6 @@ def main(argv: list[str] | None = None) -> int:
         if args.json:
             print(json.dumps({"ok": False, "error": str(err), "code": EXIT_DATA}))
         return EXIT_DATA
-    except OSError as exc:        # the disk or the file system said no: say which file, and what is kept
-        err = _os_error(exc)
-        print(f"dome: {err.message}", file=sys.stderr)
-        print(f"  what to do: {err.hint}", file=sys.stderr)
-        if args.json:
-            print(json.dumps({"ok": False, "error": err.message, "code": err.code}))
-        return err.code
     except KeyboardInterrupt:
         print("dome: interrupted; what was already stored is kept", file=sys.stderr)
         return 130
