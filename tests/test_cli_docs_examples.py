@@ -168,7 +168,11 @@ class Docs:
         finally:
             proc.send_signal(signal.SIGINT)
             out, err = proc.communicate(timeout=60)
-        assert proc.returncode == 0 and "internal error" not in err, err
+        # Ctrl-C stops the daemon: uvicorn shuts down, then re-raises the signal, which the CLI reports
+        # as "interrupted" (130, the shell's code for SIGINT).
+        assert proc.returncode in (0, 130) and "internal error" not in err, err
+        if proc.returncode == 130:
+            return 130, None, err
         return 0, json.loads(out.strip().splitlines()[-1]), err
 
 
