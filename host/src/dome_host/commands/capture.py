@@ -4,22 +4,22 @@
 rig a provider gives (``--sim`` for the simulated dome, ``--rig`` for any
 other); ``abort`` stops the capture that holds the store's lock, whether it
 runs in a daemon (asked over HTTP) or in a terminal (sent SIGTERM, which the
-capture turns into a clean abort: every LED off, stored frames kept).
+capture turns into a clean abort: every LED off, stored frames kept), by
+:mod:`dome_host.session.abort`.  Ctrl-C in the terminal aborts the same way
+(exit 13); this module parses and prints.
 """
 
 from __future__ import annotations
 
-import os
 import signal
 import sys
-from pathlib import Path
 
 from dome_host.commands.options import add_store_argument
-from dome_host.store.capture_lock import read_lock
 from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
+from dome_host.session.abort import abort_capture
 from dome_host.session.job import CaptureJob, CaptureRequest
-from dome_host.errors import HardwareError
 from dome_host.pseudonym import validate_pseudonym
+
 
 def _ints(text: str) -> tuple[int, ...]:
     return tuple(int(x) for x in text.split(",") if x.strip())
@@ -104,22 +104,11 @@ def capture_run(args) -> dict:
 
 
 def capture_abort(args) -> dict:
-    lock = read_lock(args.store)
-    url = args.url or (lock or {}).get("url")
-    if url:
-        import httpx
-        token = os.environ.get("DOME_DAEMON_TOKEN")
-        headers = {"Authorization": f"Bearer {token}"} if token else {}
-        try:
-            reply = httpx.post(url.rstrip("/") + "/api/abort", headers=headers, timeout=5.0).json()
-        except (httpx.HTTPError, ValueError) as exc:
-            raise HardwareError(f"the daemon at {url} did not answer the abort: {exc}",
-                                hint="press the dome's emergency stop if lights are still on") from exc
+    reply = abort_capture(args.store, args.url)
+    if "via" in reply:
         print("abort sent to the daemon" if reply.get("aborted") else f"nothing to abort: {reply.get('reason')}")
-        return {"ok": True, "via": url, **reply}
-    if lock is None:
+    elif reply["aborted"]:
+        print(f"abort sent to the capture in process {reply['pid']}")
+    else:
         print("no capture is running on this store")
-        return {"ok": True, "aborted": False, "reason": "no capture is running"}
-    os.kill(int(lock["pid"]), signal.SIGTERM)
-    print(f"abort sent to the capture in process {lock['pid']}")
-    return {"ok": True, "aborted": True, "pid": lock["pid"]}
+    return reply
