@@ -128,17 +128,17 @@ def calibration_status(store_root: Path, now: _dt.datetime | None = None) -> Cal
     """Whether capture may use the latest calibration set: ok, stale or missing, with reasons."""
     folder = latest_calibration(store_root)
     if folder is None:
-        return CalibrationStatus("missing", [f"no calibration set in {Path(store_root) / 'calibration'}: "
+        return CalibrationStatus("missing", [f"no calibration set in {Path(store_root) / CALIBRATION_DIR}: "
                                              "run `dome calibrate daily`"])
-    qc = json.loads((folder / "qc.json").read_text())
+    qc = read_qc(folder)
     age = calibration_age_hours(folder, now)
     valid = float(qc.get("valid_hours", VALIDITY_HOURS))
     reasons = []
     if age > valid:
         reasons.append(f"the calibration {folder.name} is {age:.1f} h old, over its {valid:g} h validity: "
                        "run `dome calibrate daily` before capturing")
-    root = Path(store_root) / "calibration"
-    failed_since = [p.name for p in sorted(root.iterdir()) if p.name.endswith("-failed") and p.name > folder.name]
+    root = Path(store_root) / CALIBRATION_DIR
+    failed_since = [p.name for p in sorted(root.iterdir()) if p.name.endswith(FAILED_SUFFIX) and p.name > folder.name]
     if failed_since:
         reasons.append(f"the last daily run failed ({failed_since[-1]}); the set of {folder.name} is still in force")
     for led, why in qc.get("flagged_leds", []):

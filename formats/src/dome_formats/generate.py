@@ -13,6 +13,7 @@ import re
 import sys
 from pathlib import Path
 
+from dome_formats.calibration import CALIBRATION_FILES
 from dome_formats.declare import Document, json_schema, markdown_table
 from dome_formats.session import DOCUMENTS, LEDGER_LINE, MANIFEST, SCHEMA_ID
 
@@ -47,6 +48,9 @@ def _tables() -> dict[str, str]:
     out = {}
     for name, doc in docs.items():
         out[name] = f"**{doc.name}**: {doc.title}\n\n{markdown_table(doc)}\n"
+    rows = ["| file | schema | what it holds |", "| --- | --- | --- |"]
+    rows += [f"| `{f.name}` | `{f.schema}` | {f.meaning} |" for f in CALIBRATION_FILES]
+    out["calibration_files"] = "\n".join(rows) + "\n"
     return out
 
 
