@@ -29,6 +29,7 @@ from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.daemon.server import free_port
 from dome_host.errors import EXIT_STORE, HardwareError, StoreError
 from dome_host.mcu.link import McuLink
+from dome_host.protocol.states import NO_LED, ControllerState
 from dome_host.session.capture import ControllerReset
 from dome_host.session.validate import validate_session
 from dome_host.store.session_store import SessionWriter, read_ledger
@@ -137,7 +138,7 @@ def test_a_full_disk_stops_cleanly_and_the_session_resumes(tmp_path, monkeypatch
         with pytest.raises(StoreError, match="disk is full") as err:
             run_job(tmp_path, handle)
         assert err.value.code == EXIT_STORE and "resume" in err.value.hint
-        assert handle.link.status()["state"] == 0            # the sequence was stopped, lights off
+        assert handle.link.status()["state"] == ControllerState.IDLE   # the sequence was stopped, lights off
         session = only_session(tmp_path)
         report = validate_session(session)
         assert (report["stored"], report["corrupt"], report["duplicated"], report["bad_ledger_lines"]) == (20, 0, 0, 0)
@@ -284,7 +285,7 @@ def test_a_daemon_killed_mid_session_leaves_a_store_that_a_restart_resumes(tmp_p
         assert "SHUTDOWN" in ctl.trace_path.read_text()
         with McuLink.open_serial(str(ctl.link_path)) as link:
             status = link.status()
-        assert status["state"] == 2 and status["led"] == 255      # latched safe by itself, lights off
+        assert status["state"] == ControllerState.SHUTDOWN and status["led"] == NO_LED   # latched safe, lights off
         report = validate_session(session)
         assert report["corrupt"] == report["duplicated"] == 0 and report["stored"] == len(before)
 

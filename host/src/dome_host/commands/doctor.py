@@ -19,6 +19,7 @@ from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options,
 from dome_host.errors import DomeError, HardwareError
 from dome_host.mcu.link import McuLink, shutdown_text
 from dome_host.protocol.dictionary import SCHEMA_HASH
+from dome_host.protocol.states import ControllerState
 
 # A session: 300 frames per camera; at the paper's 1300 x 1030 x 16 bit, ~0.8 GB a camera.
 SESSIONS_OF_MARGIN = 3
@@ -47,7 +48,7 @@ def controller_checks(link) -> list[dict]:
     out.append(_check("dictionary", ident.schema_hash == SCHEMA_HASH,
                       f"schema {ident.schema_hash:08x} (host {SCHEMA_HASH:08x})", "flash matching firmware"))
     status = link.status()
-    latched = status["state"] == 2
+    latched = status["state"] == ControllerState.SHUTDOWN
     out.append(_check("safety", not latched,
                       shutdown_text(status["shutdown_reason"]) if latched else "no shutdown latched",
                       "fix the cause; a capture or resume clears a lapsed-heartbeat shutdown itself"))

@@ -24,8 +24,9 @@ from typing import Mapping
 
 from dome_host.devices.camera import Camera
 from dome_host.errors import DomeError, UsageError
+from dome_host.protocol.dictionary import CONSTANTS
 
-N_TRIGGER_LINES = 16
+N_TRIGGER_LINES = CONSTANTS["n_triggers"]
 BACKENDS = ("aravis", "v4l2", "libcamera")
 
 # key -> (type, backends that accept it)

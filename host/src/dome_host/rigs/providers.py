@@ -26,6 +26,7 @@ import json
 from importlib.metadata import entry_points
 
 from dome_host.errors import UsageError
+from dome_host.protocol.dictionary import CONSTANTS
 
 RIG_GROUP = "dome.rigs"
 
@@ -86,7 +87,7 @@ def led_channels(handle) -> tuple[int, ...]:
     channels = getattr(handle, "led_channels", None)
     if channels:
         return tuple(int(c) for c in channels)
-    n = getattr(getattr(handle, "identity", None), "n_leds", 150)
+    n = getattr(getattr(handle, "identity", None), "n_leds", CONSTANTS["n_leds"])
     return tuple(range(n))
 
 

@@ -15,8 +15,9 @@ from dataclasses import dataclass, field
 
 from dome_host.errors import UsageError
 from dome_host.mcu.plan import PlanStep
+from dome_host.protocol.states import N_LEDS, N_TRIGGERS, NO_LED
 
-NO_LED = 255
+MAX_LEVEL = 255                 # the LED drive level is a u8 in plan_step
 
 
 @dataclass(frozen=True)
@@ -37,22 +38,22 @@ class CapturePlan:
     order: str = "two_pass"
     settle_us: int = 2_000
     frame_period_us: int = 83_334          # 12 fps, the paper's cameras
-    level: int = 255
+    level: int = MAX_LEVEL
 
     def validate(self) -> None:
         if not self.leds:
             raise UsageError("the plan lights no LED")
         if len(set(self.leds)) != len(self.leds):
             raise UsageError("the plan lights an LED twice in one pass")
-        if any(not 0 <= led < 150 for led in self.leds):
-            raise UsageError("LED channels run from 0 to 149")
+        if any(not 0 <= led < N_LEDS for led in self.leds):
+            raise UsageError(f"LED channels run from 0 to {N_LEDS - 1}")
         if not self.exposures_us or any(e <= 0 for e in self.exposures_us):
             raise UsageError("the plan needs at least one positive exposure")
         if not self.trigger_lines:
             raise UsageError("the plan triggers no camera")
         lines = list(self.trigger_lines.values())
-        if len(set(lines)) != len(lines) or any(not 0 <= ln < 16 for ln in lines):
-            raise UsageError("each camera needs its own trigger line, 0 to 15")
+        if len(set(lines)) != len(lines) or any(not 0 <= ln < N_TRIGGERS for ln in lines):
+            raise UsageError(f"each camera needs its own trigger line, 0 to {N_TRIGGERS - 1}")
         if self.order not in ("two_pass", "interleaved"):
             raise UsageError(f"unknown HDR order {self.order!r}; use two_pass or interleaved")
         longest = max(self.exposures_us) + self.settle_us

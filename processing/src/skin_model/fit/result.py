@@ -1,4 +1,4 @@
-"""Result and status vocabulary of the specular BRDF fits.
+"""Result of the specular BRDF fits (their status vocabulary: :mod:`skin_model.fit.status`).
 
 A fit never raises for one bad lumitexel: it returns per-lumitexel arrays and
 an integer status that says why a fit was declined or should be distrusted
@@ -8,34 +8,11 @@ builds the BRDF texture, Weyrich 2006, Sec. 5.3).
 
 from __future__ import annotations
 
-import enum
 from dataclasses import dataclass, field
 
 import numpy as np
 
-
-class FitStatus(enum.IntEnum):
-    """Why a lumitexel's fit was accepted or declined.
-
-    FITTED
-        Parameters are inside the bounds and explain the data.
-    TOO_FEW_SAMPLES
-        Fewer than ``min_samples`` samples with finite ``fs`` and both
-        angles within ``max_angle_deg``; parameters are NaN.
-    NO_HIGHLIGHT
-        No specular signal: the best ``rho_s`` is 0 (``m`` / ``exponent`` NaN),
-        or the lobe explains less than ``min_explained`` of the signal energy
-        (parameters are reported but not trustworthy).
-    ILL_CONDITIONED
-        The optimum of the shape parameter lies on a bound, or ``rho_s`` is
-        not finite: the data do not determine the lobe. Parameters are the
-        best found, for inspection; interpolate them from neighbours.
-    """
-
-    FITTED = 0
-    TOO_FEW_SAMPLES = 1
-    NO_HIGHLIGHT = 2
-    ILL_CONDITIONED = 3
+from skin_model.fit.status import FitStatus
 
 
 @dataclass(frozen=True)

@@ -30,7 +30,7 @@ import numpy as np
 from skin_model.albedo import diffuse_albedo
 from skin_model.albedo_refine import refine_albedo
 from skin_model.brdf.fresnel import ETA_SKIN, fresnel_transmittance
-from skin_model.fit import fit_brdf
+from skin_model.fit import FitStatus, fit_brdf
 from skin_model.normals.micro import micro_normals
 from skin_model.normals.photometric import photometric_normals
 
@@ -133,7 +133,7 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
         if _ == int(cfg["albedo_refine_iterations"]):
             break
         albedo[usable] = refine_albedo(lt.normals[usable], lt.wi[usable], lt.wo[usable], lt.fr[usable],
-                                       albedo[usable], ts.rho_s, ts.shape_param, ts.status == 0, cfg["eta"])
+                                       albedo[usable], ts.rho_s, ts.shape_param, ts.status == FitStatus.FITTED, cfg["eta"])
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
     bp = fit_brdf(lt.normals[usable], lt.wi[usable], lt.wo[usable], fs[usable], model="blinn_phong",

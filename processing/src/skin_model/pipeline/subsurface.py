@@ -24,10 +24,11 @@ from pathlib import Path
 
 import numpy as np
 
+from skin_model.fit.status import FitStatus
 from skin_model.subsurface import SIGMA_TR_AVG, scattering_from_albedo
 
 AVERAGE_SITES = ("forehead", "cheek")
-FIT_OK = 0
+FIT_OK = FitStatus.FITTED
 
 
 def read_site_fits(session_path) -> dict:

@@ -42,6 +42,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 from scipy.optimize import least_squares
 
+from skin_model.fit.status import FitStatus
 from skin_model.subsurface.beam_diffusion import beam_diffusion_rd
 from skin_model.subsurface.dipole import ETA_SKIN, dipole_rd, sigma_tr
 
@@ -49,7 +50,9 @@ __all__ = ["ProfileFit", "fit_profile", "fit_dipole", "STATUS_MESSAGES", "MODELS
 
 MODELS = {"dipole": dipole_rd, "pbd": beam_diffusion_rd}
 
-OK, TOO_FEW_POINTS, NOT_CONVERGED, AT_BOUND = 0, 1, 2, 3
+# the one fit-status vocabulary of processing (skin_model.fit.status)
+OK, TOO_FEW_POINTS = FitStatus.FITTED, FitStatus.TOO_FEW_SAMPLES
+NOT_CONVERGED, AT_BOUND = FitStatus.NOT_CONVERGED, FitStatus.ILL_CONDITIONED
 STATUS_MESSAGES = {
     OK: "ok",
     TOO_FEW_POINTS: "fewer than 4 usable fibers (positive, finite, beyond r_min)",
