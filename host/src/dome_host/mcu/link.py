@@ -166,11 +166,16 @@ class McuLink:
             self._reply = (seq, name, fields, t)
             self._cv.notify_all()
 
-    def subscribe(self, name: str) -> "queue.Queue[Message]":
+    def subscribe(self, name: str, into=None) -> "queue.Queue[Message]":
+        """A queue that receives every ``name`` message.
+
+        ``into`` (anything with ``put``) receives them instead of a new queue, so that one
+        consumer can wait on several message kinds, and on its own items, in one place.
+        """
         if name not in MESSAGES or not MESSAGES[name]["async"]:
             asyncs = [n for n, m in MESSAGES.items() if m["async"]]
             raise ValueError(f"{name!r} is not an async message; choose from {asyncs}")
-        q: queue.Queue[Message] = queue.Queue()
+        q: queue.Queue[Message] = into if into is not None else queue.Queue()
         self._subs.setdefault(name, []).append(q)
         return q
 

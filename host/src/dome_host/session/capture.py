@@ -4,9 +4,10 @@ Time is explicit (STYLE habit 7): the controller reports each trigger's real
 start and end tick; each camera stamps its frames with its own frame id and
 device tick.  A frame is matched to a step by the camera's frame id (the k-th
 frame of a camera belongs to the k-th step that triggered it) and the match is
-checked against the controller's report: the exposure the camera measured
-must equal the trigger width, and the offset between device tick and
-controller tick must stay constant.  A frame that fails either check, that is
+checked against the controller's report (:mod:`dome_host.session.frame_matching`):
+the exposure the camera measured must equal the trigger width, and the offset
+between device tick and controller tick must stay constant.  A frame that fails
+either check, that is
 garbage (wrong shape or pixel type, values beyond the sensor's bit depth), or
 never arrives, is not guessed at: it is recorded as missing and re-shot in a
 repair pass that lights just those LEDs again.
@@ -19,6 +20,7 @@ already stored stay stored and the ledger says which they are.
 
 from __future__ import annotations
 
+import itertools
 import queue
 import threading
 import time
@@ -27,19 +29,25 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from dome_host.devices.camera import Camera, FrameStatus, TriggerInfo
+from dome_formats.session import LineStatus
+from dome_host.devices.camera import Camera, TriggerInfo
 from dome_host.errors import CameraError, DomeError, EXIT_SAFETY, HardwareError, SafetyShutdown
-from dome_host.mcu.link import shutdown_text
+from dome_host.mcu.link import Message, shutdown_text
+from dome_host.protocol.states import ControllerState
+from dome_host.session.frame_matching import FrameMatcher, Match
 from dome_host.session.plan import CapturePlan, StepMeaning
 from dome_host.store.session_store import SessionWriter
 
-# A camera's measured exposure must match the trigger width to this fraction
-# (sensor exposure quantisation is one line time, ~30 us at 12 fps).
-EXPOSURE_MATCH_TOL = 0.02
+__all__ = ["CaptureAborted", "CaptureResult", "ControllerReset", "run_capture"]
+
 LEAD_TIME_US = 150_000          # start the plan this far in the controller's future
 # With no frame report for this long past the expected one, ask the
 # controller whether its sequence still runs (a reset loses the plan).
 STALL_S = 1.0
+# After the last step's slot, wait this long for late frames and the plan_done message.
+TAIL_S = 5.0
+HEARTBEAT_CHECK_S = 0.5
+CONTROLLER_MESSAGES = ("frame_report", "plan_done", "shutdown")
 
 
 class CaptureAborted(DomeError):
@@ -61,13 +69,43 @@ class CaptureResult:
     wall_s: float = 0.0
 
 
-class _FrameReader(threading.Thread):
-    """Drains one camera into a queue so a slow store never stalls the camera."""
+@dataclass(frozen=True)
+class _CameraFrame:
+    """A frame as it arrives from a camera's reader, on the pass's one inbox."""
 
-    def __init__(self, name: str, camera: Camera, expected: int, deadline_s: float):
+    camera: str
+    frame: object
+
+
+class _Inbox:
+    """The pass's one queue: the controller's messages before camera frames, each kind in order.
+
+    Frames outnumber frame reports by the number of cameras and each costs a
+    store write, so in plain arrival order the reports (and ``plan_done``)
+    would wait behind a backlog of frames and the controller would look
+    stalled.  Controller messages therefore go first; within a kind the
+    order is arrival order.  ``put`` is what ``McuLink.subscribe(into=...)``
+    and the frame readers call.
+    """
+
+    def __init__(self):
+        self._q: queue.PriorityQueue = queue.PriorityQueue()
+        self._seq = itertools.count()
+
+    def put(self, item) -> None:
+        self._q.put((1 if isinstance(item, _CameraFrame) else 0, next(self._seq), item))
+
+    def get(self, timeout: float):
+        return self._q.get(timeout=timeout)[2]
+
+
+class _FrameReader(threading.Thread):
+    """Drains one camera into the pass's inbox so a slow store never stalls the camera."""
+
+    def __init__(self, name: str, camera: Camera, expected: int, deadline_s: float, inbox: _Inbox):
         super().__init__(daemon=True, name=f"frames-{name}")
-        self.camera, self.expected, self.deadline_s = camera, expected, deadline_s
-        self.frames: queue.Queue = queue.Queue()
+        self.name_, self.camera, self.expected, self.deadline_s = name, camera, expected, deadline_s
+        self.inbox = inbox
         self._halt = threading.Event()
 
     def run(self) -> None:
@@ -75,25 +113,11 @@ class _FrameReader(threading.Thread):
         while got < self.expected and not self._halt.is_set() and time.monotonic() < self.deadline_s:
             frame = self.camera.get_frame(timeout_s=0.1)
             if frame is not None:
-                self.frames.put(frame)
+                self.inbox.put(_CameraFrame(self.name_, frame))
                 got += 1
 
     def stop(self) -> None:
         self._halt.set()
-
-
-def frame_problem(frame, shape: tuple, saturation: int) -> str | None:
-    """Why a frame's pixels cannot be stored, in plain words; None if they can."""
-    if frame.status != FrameStatus.OK:
-        return f"the camera marked it {frame.status.value}"
-    data = frame.data
-    if not isinstance(data, np.ndarray) or data.dtype != np.uint16:
-        return f"pixels of type {getattr(data, 'dtype', type(data).__name__)}, not 16-bit counts"
-    if data.shape != tuple(shape):
-        return f"truncated or garbled: shape {data.shape}, expected {tuple(shape)}"
-    if saturation and data.size and int(data.max()) > saturation:
-        return f"garbage: values up to {int(data.max())} beyond the sensor's maximum {saturation}"
-    return None
 
 
 def _check_controller(link, started_identity) -> None:
@@ -105,142 +129,192 @@ def _check_controller(link, started_identity) -> None:
                               hint="frames already stored are kept; the controller turns every LED off "
                                    "when its heartbeat lapses. Check its power and cable, then resume "
                                    "the session") from err
-    if status["state"] == 1:        # still running: only slow
+    if status["state"] == ControllerState.RUNNING:        # still running: only slow
         return
     ident = link.identify()
     cause = ident.reset_cause
     was = getattr(started_identity, "reset_cause", None)
     how = (f"it reset (reset cause: {cause})" if cause != was or not status["heartbeat_armed"]
-           else f"its sequencer is in state {status['state']}")
+           else f"its sequencer is in state {ControllerState(status['state']).name.lower()}")
     raise ControllerReset(f"the controller stopped the sequence mid-session: {how}",
                           hint="every LED is off; frames already stored are kept. Check the "
                                "controller's power and cable, then resume the session")
 
 
-def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: list[StepMeaning],
-              writer: SessionWriter, pass_index: int, progress, needed: set, stored_before: int,
-              total: int, abort, on_frame) -> list:
-    """One controller run of ``meanings``; returns the (camera, step) pairs of ``needed`` not stored.
+@dataclass
+class _Hooks:
+    """How a pass reports: frames stored before it, the run's total, and the caller's callbacks."""
+
+    stored_before: int
+    total: int
+    progress: object = None
+    on_frame: object = None
+    abort: threading.Event | None = None
+
+
+class _Pass:
+    """One controller run of ``meanings``: the steps :func:`_run_pass` documents, one method each.
 
     A repair pass re-shoots a step for every camera (they share the trigger),
     but only the frames in ``needed`` are stored: a frame already in the store
-    is never overwritten.
+    is never overwritten.  Everything the pass waits for (frame reports, the
+    end of the plan, a shutdown, camera frames) arrives on one inbox
+    (:class:`_Inbox`, the controller's messages first); the pass blocks on
+    it with a timeout of one frame period, so it wakes at least once a period
+    to check the controller and the abort request.
     """
-    steps = plan.controller_steps(meanings)
-    reports_q = link.subscribe("frame_report")
-    done_q = link.subscribe("plan_done")
-    shutdown_q = link.subscribe("shutdown")
-    duration_s = sum(s.period_us for s in steps) / 1e6
-    started_identity = link.identity
-    readers = {}
-    reports: dict[int, dict] = {}
-    pending: dict[str, dict[int, object]] = {name: {} for name in cameras}   # frame_id -> frame
-    stored: set = set()
-    offsets: dict[str, list] = {name: [] for name in cameras}
-    levels = {name: cam.info.saturation for name, cam in cameras.items()}
-    done = False
-    running = False
 
-    def try_store(name: str) -> None:
-        for fid in sorted(pending[name]):
-            if fid not in reports:
-                continue
-            frame = pending[name].pop(fid)
-            if fid >= len(meanings):
-                continue                # a frame the camera invented: nothing to match it to
-            rep = reports[fid]
-            meaning = meanings[fid]
-            width = rep["end_tick"] - rep["start_tick"]
-            offset = frame.device_tick - rep["start_tick"]
-            offsets[name].append(offset)
-            if (name, meaning.index) not in needed:
-                continue
-            problem = frame_problem(frame, writer.frame_shape(name), levels[name])
-            if problem is None and abs(frame.exposure_us - width) > EXPOSURE_MATCH_TOL * width + 2:
-                problem = f"exposure {frame.exposure_us} us does not match the trigger's {width} us"
-            if problem is None and len(offsets[name]) > 1:
-                ref = float(np.median(offsets[name]))
-                if abs(offset - ref) > plan.frame_period_us / 2:
-                    problem = "its timestamp does not fit this step (frame counter out of step)"
-            event = {"pass": pass_index, "led": meaning.led, "exposure_index": meaning.exposure_index,
-                     "exposure_us": meaning.exposure_us, "frame_id": frame.frame_id,
-                     "device_tick": frame.device_tick, "mcu_start_tick": rep["start_tick"],
-                     "mcu_end_tick": rep["end_tick"], "host_time": time.time()}
-            if problem is not None:
-                writer.record({"camera": name, "step": meaning.index, **event,
-                               "status": "rejected", "frame_status": frame.status.value,
-                               "frame_exposure_us": frame.exposure_us, "reason": problem})
-                continue
-            crc = zlib.crc32(memoryview(np.ascontiguousarray(frame.data, dtype="<u2")).cast("B"))
-            writer.write_frame(name, meaning.index, frame.data, {**event, "status": "ok", "crc32": crc})
-            stored.add((name, meaning.index))
-            if on_frame:
-                on_frame(name, meaning.index, frame.data)
-            if progress:
-                progress(stored_before + len(stored), total)
+    def __init__(self, link, cameras: dict[str, Camera], plan: CapturePlan, meanings: list[StepMeaning],
+                 writer: SessionWriter, pass_index: int, needed: set, hooks: _Hooks):
+        self.link, self.cameras, self.plan, self.meanings = link, cameras, plan, meanings
+        self.writer, self.pass_index, self.needed, self.hooks = writer, pass_index, needed, hooks
+        self.steps = plan.controller_steps(meanings)
+        self.period_s = plan.frame_period_us / 1e6
+        self.matcher = FrameMatcher(meanings, needed, {n: writer.frame_shape(n) for n in cameras},
+                                    {n: cam.info.saturation for n, cam in cameras.items()},
+                                    plan.frame_period_us)
+        self.inbox = _Inbox()
+        self.readers: dict[str, _FrameReader] = {}
+        self.stored: set = set()
+        self.started_identity = link.identity
+        self.done = False
+        self.running = False
+        self.deadline = 0.0
 
-    try:
-        link.upload_plan(steps)
-        deadline = time.monotonic() + LEAD_TIME_US / 1e6 + duration_s + 5.0
-        for name, cam in cameras.items():
-            cam.arm(TriggerInfo(number_of_events=len(steps),
-                                exposure_us=tuple(s.exposure_us for s in steps)))
-            readers[name] = _FrameReader(name, cam, len(steps), deadline)
-            readers[name].start()
-        t_start = last_check = time.monotonic() + LEAD_TIME_US / 1e6
-        link.start_plan(link.clock.now_tick() + LEAD_TIME_US)
-        running = True
-        while time.monotonic() < deadline:
-            if abort is not None and abort.is_set():
-                link.abort_plan()
-                running = False
-                raise CaptureAborted(
-                    f"the capture was aborted; every LED is off and "
-                    f"{stored_before + len(stored)} frames are stored",
-                    hint="resume the session to shoot the rest (dome session resume)")
-            try:
-                msg = shutdown_q.get_nowait()
-                running = False
-                raise SafetyShutdown(
-                    f"the controller shut down: {shutdown_text(msg.fields.get('reason', -1))}",
-                    hint="every LED is off; read the reason, fix it, then resume the session")
-            except queue.Empty:
-                pass
-            while True:
-                try:
-                    msg = reports_q.get_nowait()
-                except queue.Empty:
-                    break
-                reports[msg.fields["step"]] = msg.fields
-            if not done:
-                try:
-                    done_q.get_nowait()
-                    done, running = True, False
-                except queue.Empty:
-                    pass
-            for name, reader in readers.items():
-                while True:
-                    try:
-                        frame = reader.frames.get_nowait()
-                    except queue.Empty:
-                        break
-                    pending[name][frame.frame_id] = frame
-                try_store(name)
-            if done and len(stored) == len(needed):
+    # 1. upload the plan, 2. arm the cameras, 3. start it in the controller's future
+
+    def upload(self) -> None:
+        for name in CONTROLLER_MESSAGES:
+            self.link.subscribe(name, into=self.inbox)
+        self.link.upload_plan(self.steps)
+
+    def arm_cameras(self) -> None:
+        duration_s = sum(s.period_us for s in self.steps) / 1e6
+        self.deadline = time.monotonic() + LEAD_TIME_US / 1e6 + duration_s + TAIL_S
+        info = TriggerInfo(number_of_events=len(self.steps), exposure_us=tuple(s.exposure_us for s in self.steps))
+        for name, cam in self.cameras.items():
+            cam.arm(info)
+            self.readers[name] = _FrameReader(name, cam, len(self.steps), self.deadline, self.inbox)
+            self.readers[name].start()
+
+    def start(self) -> None:
+        self.t_start = self.last_check = time.monotonic() + LEAD_TIME_US / 1e6
+        self.link.start_plan(self.link.clock.now_tick() + LEAD_TIME_US)
+        self.running = True
+
+    # 4. take what arrives until the plan is done and every needed frame is stored
+
+    def collect(self) -> None:
+        while not (self.done and len(self.stored) == len(self.needed)):
+            self._check_abort()
+            wait_s = min(self.period_s, self.deadline - time.monotonic())
+            if wait_s <= 0:
                 break
-            expected_reports = (time.monotonic() - t_start) / (plan.frame_period_us / 1e6)
-            stalled = expected_reports - len(reports) > STALL_S / (plan.frame_period_us / 1e6)
-            beat_failed = getattr(link, "heartbeat_error", None) is not None
-            if not done and (stalled or beat_failed and time.monotonic() - last_check > 0.5):
-                _check_controller(link, started_identity)
-                last_check = time.monotonic()
-                t_start = last_check - len(reports) * plan.frame_period_us / 1e6
-            time.sleep(0.005)
-        if not done:
+            try:
+                item = self.inbox.get(timeout=wait_s)
+            except queue.Empty:
+                item = None
+            if item is not None:
+                self._take(item)
+            self._watch_controller()
+        if not self.done:
             raise HardwareError("the controller never reported the end of the sequence",
                                 hint="check the controller link; frames already stored are kept")
+
+    def _take(self, item) -> None:
+        if isinstance(item, _CameraFrame):
+            self._store_all(self.matcher.add_frame(item.camera, item.frame))
+        elif isinstance(item, Message) and item.name == "frame_report":
+            f = item.fields
+            self._store_all(self.matcher.add_trigger(f["step"], f["start_tick"], f["end_tick"]))
+        elif isinstance(item, Message) and item.name == "plan_done":
+            self.done, self.running = True, False
+        elif isinstance(item, Message) and item.name == "shutdown":
+            self.running = False
+            raise SafetyShutdown(f"the controller shut down: {shutdown_text(item.fields.get('reason', -1))}",
+                                 hint="every LED is off; read the reason, fix it, then resume the session")
+
+    def _check_abort(self) -> None:
+        if self.hooks.abort is not None and self.hooks.abort.is_set():
+            self.link.abort_plan()
+            self.running = False
+            raise CaptureAborted(f"the capture was aborted; every LED is off and "
+                                 f"{self.hooks.stored_before + len(self.stored)} frames are stored",
+                                 hint="resume the session to shoot the rest (dome session resume)")
+
+    def _watch_controller(self) -> None:
+        """Ask the controller whether it still runs when its reports stall or the heartbeat failed."""
+        if self.done:
+            return
+        now = time.monotonic()
+        expected_reports = (now - self.t_start) / self.period_s
+        stalled = expected_reports - self.matcher.n_triggers > STALL_S / self.period_s
+        beat_failed = getattr(self.link, "heartbeat_error", None) is not None
+        if stalled or beat_failed and now - self.last_check > HEARTBEAT_CHECK_S:
+            _check_controller(self.link, self.started_identity)
+            self.last_check = time.monotonic()
+            self.t_start = self.last_check - self.matcher.n_triggers * self.period_s
+
+    def _store_all(self, matches: list[Match]) -> None:
+        for m in matches:
+            self._store(m)
+
+    def _store(self, m: Match) -> None:
+        event = {"pass": self.pass_index, "led": m.meaning.led, "exposure_index": m.meaning.exposure_index,
+                 "exposure_us": m.meaning.exposure_us, "frame_id": m.frame.frame_id,
+                 "device_tick": m.frame.device_tick, "mcu_start_tick": m.start_tick,
+                 "mcu_end_tick": m.end_tick, "host_time": time.time()}
+        if m.problem is not None:
+            self.writer.record({"camera": m.camera, "step": m.meaning.index, **event,
+                                "status": LineStatus.REJECTED.value, "frame_status": m.frame.status.value,
+                                "frame_exposure_us": m.frame.exposure_us, "reason": m.problem})
+            return
+        crc = zlib.crc32(memoryview(np.ascontiguousarray(m.frame.data, dtype="<u2")).cast("B"))
+        self.writer.write_frame(m.camera, m.meaning.index, m.frame.data,
+                                {**event, "status": LineStatus.OK.value, "crc32": crc})
+        self.stored.add((m.camera, m.meaning.index))
+        if self.hooks.on_frame:
+            self.hooks.on_frame(m.camera, m.meaning.index, m.frame.data)
+        if self.hooks.progress:
+            self.hooks.progress(self.hooks.stored_before + len(self.stored), self.hooks.total)
+
+    # 5. let go of the cameras and the link; 6. ledger what never came
+
+    def release(self) -> None:
+        for reader in self.readers.values():
+            reader.stop()
+        for cam in self.cameras.values():
+            cam.disarm()
+        for name in CONTROLLER_MESSAGES:
+            self.link.unsubscribe(name, self.inbox)
+
+    def record_missing(self) -> list:
+        missing = sorted(self.needed - self.stored)
+        for name, step in missing:
+            self.writer.record({"camera": name, "step": step, "pass": self.pass_index,
+                                "status": LineStatus.MISSING.value})
+        return missing
+
+
+def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: list[StepMeaning],
+              writer: SessionWriter, pass_index: int, needed: set, hooks: _Hooks) -> list:
+    """One controller run of ``meanings``; returns the (camera, step) pairs of ``needed`` not stored.
+
+    The steps: upload the plan; arm the cameras and start a reader for each;
+    start the plan at a tick ``LEAD_TIME_US`` in the controller's future;
+    collect frame reports and frames, matching them (:class:`FrameMatcher`)
+    and storing each match, until the plan is done and every needed frame is
+    stored (or the deadline passes); release the cameras and the link; record
+    every needed frame that never came as missing.  A fault stops the lights.
+    """
+    p = _Pass(link, cameras, plan, meanings, writer, pass_index, needed, hooks)
+    try:
+        p.upload()
+        p.arm_cameras()
+        p.start()
+        p.collect()
     except DomeError:
-        if running:
+        if p.running:
             _stop_lights(link)
         raise
     except OSError as exc:          # the serial port itself failed (cable pulled, controller gone)
@@ -248,16 +322,8 @@ def _run_pass(link, cameras: dict[str, Camera], plan: CapturePlan, meanings: lis
                               hint="frames already stored are kept; the controller turns every LED off "
                                    "when its heartbeat lapses. Reconnect it, then resume the session") from exc
     finally:
-        for reader in readers.values():
-            reader.stop()
-        for cam in cameras.values():
-            cam.disarm()
-        for name, q in (("frame_report", reports_q), ("plan_done", done_q), ("shutdown", shutdown_q)):
-            link.unsubscribe(name, q)
-    missing = sorted(needed - stored)
-    for name, step in missing:
-        writer.record({"camera": name, "step": step, "pass": pass_index, "status": "missing"})
-    return missing
+        p.release()
+    return p.record_missing()
 
 
 def _stop_lights(link) -> None:
@@ -300,8 +366,9 @@ def run_capture(link, cameras: dict[str, Camera], plan: CapturePlan, writer: Ses
         todo = [meanings[s] for s in sorted({step for _, step in needed})]
         if on_pass:
             on_pass(pass_index, len(todo))
-        missing = _run_pass(link, cameras, plan, todo, writer, pass_index, progress, needed,
-                            total - len(needed), total, abort, on_frame)
+        hooks = _Hooks(stored_before=total - len(needed), total=total, progress=progress,
+                       on_frame=on_frame, abort=abort)
+        missing = _run_pass(link, cameras, plan, todo, writer, pass_index, needed, hooks)
         result.passes += 1
         if pass_index:
             result.repaired += len(needed) - len(missing)
