@@ -6,7 +6,10 @@ import time
 
 import pytest
 
+from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
+from dome_host.protocol.dictionary import SHUTDOWN_REASONS
+from dome_host.session.validate import validate_session
 from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.errors import SafetyShutdown
 from dome_sim.rigs import provide
@@ -55,10 +58,20 @@ def test_the_e_stop_mid_sequence_turns_every_led_off_and_keeps_the_frames(tmp_pa
         presser.join()
         status = handle.link.status()
     lines = trace.read_text().splitlines()
-    assert any("SHUTDOWN" in ln for ln in lines)
+    shutdown_at = next(i for i, ln in enumerate(lines) if " SHUTDOWN " in ln)
     led_events = [ln.split() for ln in lines if " LED " in ln]
     assert led_events and led_events[-1][3] == "0"             # the last LED change turned it off
+    lit_after = [ln for ln in lines[shutdown_at:] if " LED " in ln and ln.split()[3] != "0"]
+    assert lit_after == []                                     # nothing lit once it shut down
+    # the host's interlock guard latched the controller's emergency stop (the simulated chain is
+    # not wired to the controller, so that is the path here), not some other shutdown
+    assert SHUTDOWN_REASONS[status["shutdown_reason"]][0] == "host_request"
+    # the frames stored before the press are kept, consistent, and the session says why it stopped
     [session] = list(store.glob("sub-S0001/ses-*"))
-    assert (session / "events.jsonl").read_text().count('"status": "ok"') > 0   # frames kept
-    assert status["shutdown_reason"] != 0
+    report = validate_session(session)
+    assert 0 < report["stored"] < report["expected"]
+    assert report["corrupt"] == report["duplicated"] == report["bad_ledger_lines"] == 0
+    state = session_state(session)
+    assert state.status == "incomplete" and "e-stop is pressed" in state.ledger.stop()["reason"]
+    assert state.capture["frames"] == report["stored"]
     assert time.monotonic() - t_press < 20
