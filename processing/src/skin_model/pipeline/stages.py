@@ -37,7 +37,7 @@ from numba import njit, prange
 from skin_model.albedo import diffuse_albedo_ragged, transmittance
 from skin_model.albedo_refine import refine_albedo_ragged
 from skin_model.brdf.fresnel import ETA_SKIN
-from skin_model.fit import fit_brdf_ragged
+from skin_model.fit import FitStatus, fit_brdf_ragged
 from skin_model.normals.micro import micro_normals_ragged
 from skin_model.normals.photometric import photometric_normals_ragged
 from skin_model.pipeline.chunks import LumitexelStore
@@ -167,7 +167,7 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
         if it == int(cfg["albedo_refine_iterations"]):
             break
         albedo = refine_albedo_ragged(off, n_s, lt.wi, lt.wo, lt.fr, albedo, ts.rho_s, ts.shape_param,
-                                      usable & (ts.status == 0), eta)
+                                      usable & (ts.status == FitStatus.FITTED), eta)
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
     bp = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="blinn_phong", eta=eta)           # Eq. 14
