@@ -59,6 +59,12 @@ COS_80 = float(np.cos(np.radians(80.0)))
 PROCESS_STAGES = ("chunk_stages_s", "uniform_and_selection_s", "normals_fill_positions_s", "maps_s")
 
 
+def cpu_s() -> float:
+    """User + system CPU seconds of this process so far (all threads): the load-independent cost."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
+
+
 def peak_rss_gb() -> float:
     return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024**2
 
@@ -75,27 +81,50 @@ def face_coords(vertices: np.ndarray) -> np.ndarray:
 
 def synthesise(store: LumitexelStore, mesh: Mesh, truth: dict, leds: np.ndarray, cams: np.ndarray,
                rng, block: int) -> None:
-    """Stream synthetic samples (Eqs. 8, 10, 12) into the store, ``block`` vertices at a time."""
+    """Stream synthetic samples (Eqs. 8, 10, 12) into the store, ``block`` vertices at a time.
+
+    Only the samples that exist are evaluated, and they are written in the
+    store's ragged layout directly.
+    """
     V = len(mesh.vertices)
+    L = len(leds)
     for s in range(0, V, block):
         e = min(s + block, V)
         p, n_mesh = mesh.vertices[s:e], truth["normals_mesh"][s:e]
         n_true = truth["normals"][s:e]
         wi = unit(leds[None] - p[:, None])                                   # (b, L, 3)
         wo = unit(cams[None] - p[:, None])                                   # (b, C, 3)
-        wi_k, wo_k = wi[:, None], wo[:, :, None]                             # (b, 1, L, 3), (b, C, 1, 3)
-        nt = n_true[:, None, None]
-        ci, co = np.sum(nt * wi_k, -1), np.sum(nt * wo_k, -1)                # (b, C, L)
-        ci_m, co_m = np.sum(n_mesh[:, None, None] * wi_k, -1), np.sum(n_mesh[:, None, None] * wo_k, -1)
-        seen = (ci_m > COS_80) & (co_m > COS_80) & (ci > 0) & (co > 0)
-        ft = fresnel_transmittance(np.clip(ci, 0, 1)) * fresnel_transmittance(np.clip(co, 0, 1))
-        spec = torrance_sparrow(nt, wi_k, wo_k, truth["rho_s"][s:e, None, None], truth["m"][s:e, None, None])
-        f = truth["albedo"][s:e, None, None, :] / np.pi * ft[..., None] + spec[..., None]
+        ci_m = np.einsum("vj,vlj->vl", n_mesh, wi)[:, None, :]               # (b, 1, L)
+        co_m = np.einsum("vj,vcj->vc", n_mesh, wo)[:, :, None]               # (b, C, 1)
+        ci_t = np.einsum("vj,vlj->vl", n_true, wi)[:, None, :]
+        co_t = np.einsum("vj,vcj->vc", n_true, wo)[:, :, None]
+        seen = (ci_m > COS_80) & (co_m > COS_80) & (ci_t > 0) & (co_t > 0)    # (b, C, L)
+        v, c, l = np.nonzero(seen)                                           # vertex-major, slot order
+        ci, co = ci_t[v, 0, l], co_t[v, c, 0]
+        ft = fresnel_transmittance(ci) * fresnel_transmittance(co)
+        spec = torrance_sparrow(n_true[v], wi[v, l], wo[v, c], truth["rho_s"][s + v], truth["m"][s + v])
+        f = truth["albedo"][s + v] / np.pi * ft[:, None] + spec[:, None]
         # Eq. 8 divides by the irradiance of the *mesh* normal: L = f (n_true . wi) E0
-        f = f * (np.clip(ci, 0, None) / np.where(seen, ci_m, 1.0))[..., None]
-        f *= 1.0 + 0.02 * rng.standard_normal(f.shape)
-        f[~seen] = np.nan
-        store.write_block(s, f.astype(np.float32))
+        f *= (ci / ci_m[v, 0, l])[:, None]
+        # the noise is drawn for every slot, as the dense layout did, so that both layouts see the same data
+        f *= 1.0 + 0.02 * rng.standard_normal((e - s, len(cams), L, 3))[v, c, l]
+        offsets = np.zeros(e - s + 1, np.int64)
+        np.cumsum(np.bincount(v, minlength=e - s), out=offsets[1:])
+        store.write_ragged(s, offsets, c * L + l, f.astype(np.float32))
+
+
+def compare_dask(store: LumitexelStore, local: dict, settings: dict, workers: int) -> dict:
+    """The same chunks on a local Dask cluster: its wall time, and whether every array equals ``local``."""
+    from distributed import LocalCluster
+
+    with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
+                      dashboard_address=None) as cluster:
+        t, cpu0 = time.perf_counter(), cpu_s()
+        remote = map_chunks(store, settings, scheduler=cluster.scheduler_address)
+        wall, cpu = time.perf_counter() - t, cpu_s() - cpu0
+    same = all(np.array_equal(remote[k], v, equal_nan=v.dtype.kind == "f")
+               for k, v in local.items() if isinstance(v, np.ndarray))
+    return {"workers": workers, "wall_s": wall, "identical": bool(same), "cpu_s": cpu}
 
 
 def main() -> dict:
@@ -106,6 +135,9 @@ def main() -> dict:
     ap.add_argument("--uniform-lumitexels", type=int, default=4096)
     ap.add_argument("--map-size", type=int, default=2048)
     ap.add_argument("--keep", action="store_true", help="keep the lumitexel store afterwards")
+    ap.add_argument("--dask-workers", type=int, default=0,
+                    help="also run the chunk stages on a local Dask cluster of this many 1-thread worker "
+                         "processes, and report its time and whether it gives the in-process arrays")
     ap.add_argument("--json", action="store_true",
                     help="progress to stderr; stdout is only the result's JSON line")
     ap.add_argument("--normal-noise-deg", type=float, default=1.5,
@@ -153,12 +185,19 @@ def main() -> dict:
     say(f"store: {V} lumitexels, median {np.median(samples):.0f} samples, {disk_gb:.1f} GB on disk, "
         f"{times['synthesise_store_s']:.0f} s; peak RSS {peak_rss_gb():.2f} GB")
 
-    t = time.perf_counter()
+    t, cpu0 = time.perf_counter(), cpu_s()
     k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
     r = map_chunks(store, {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)},
                    progress=lambda d, n: say(f"  chunk {d}/{n}") if d % 50 == 0 or d == n else None)
     times["chunk_stages_s"] = time.perf_counter() - t
     times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
+    dask_report = None
+    if args.dask_workers > 0:
+        dask_report = compare_dask(store, r, {"k_discard": k_discard,
+                                              "uniform_stride": max(1, V // args.uniform_lumitexels)},
+                                   args.dask_workers)
+        say(f"dask: {args.dask_workers} workers {dask_report['wall_s']:.1f} s against in-process "
+            f"{times['chunk_stages_s']:.1f} s; identical arrays: {dask_report['identical']}")
     t = time.perf_counter()
     uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool))
     choices = select_models(r, labels, REGION_NAMES)
@@ -175,6 +214,7 @@ def main() -> dict:
               "normals": {f"normal.{a}": nrm["corrected"][:, k] for k, a in enumerate("XYZ")}}
     maps = write_face_maps(args.out, mesh, groups, size=args.map_size)
     times["maps_s"] = time.perf_counter() - t
+    process_cpu_s = cpu_s() - cpu0 - (dask_report or {}).get("cpu_s", 0.0)
 
     def rel(est, tru, mask):
         return float(np.nanmedian(np.abs(est[mask] / tru[mask] - 1)))
@@ -187,6 +227,7 @@ def main() -> dict:
         "store_gb_on_disk": disk_gb, "chunks": len(store.ranges()), "chunk_vertices": args.chunk_vertices,
         "seconds": times, "total_s": float(sum(v for k, v in times.items() if not k.startswith("in_chunks_"))),
         "process_s": float(sum(times[k] for k in PROCESS_STAGES)),
+        "process_cpu_s": float(process_cpu_s),
         "peak_rss_gb": peak_rss_gb(),
         "errors": {                              # medians against the synthetic truth
             "albedo": rel(r["albedo"], truth["albedo"], r["usable"]),
@@ -199,6 +240,7 @@ def main() -> dict:
         "model_choice": {c.region: c.chosen for _, c, _ in choices},
         "maps": {k: maps[k] for k in ("files", "size", "charts", "coverage")},
         "positions_cg_iterations": nrm["refined"].iterations,
+        "dask": dask_report,
     }
     if not args.keep:
         shutil.rmtree(store_path)

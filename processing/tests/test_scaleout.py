@@ -50,7 +50,7 @@ def test_store_round_trip_layout(tmp_path):
     # directions recomputed from the stored geometry equal the synthesis's (float64 both)
     p = np.asarray(store.group["vertices"][128:256])
     leds = np.asarray(store.group["led_positions"][:])
-    np.testing.assert_allclose(lt.wi, unit(leds[slot % 20] - p[rows]), rtol=0, atol=1e-15)
+    np.testing.assert_allclose(lt.wi, unit(leds[slot % 20] - p[rows]), rtol=0, atol=1e-15 * 4)  # a few ulps
     assert np.array_equal(store.samples(), np.sum(np.isfinite(f), axis=(1, 2)))
     with pytest.raises(ProcessingError, match="never overwritten"):
         LumitexelStore.create(tmp_path / "lt.zarr", np.zeros((1, 3)), np.zeros((1, 3)), ["a"], [0],

@@ -109,16 +109,19 @@ def _ps_one(n_mesh, nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, mi
     in_lobe = np.zeros(K, np.bool_)
     cnt = 0
     n_out = 0
-    for k in range(s, e):
-        if not (np.isfinite(fr[k]) and np.isfinite(wi[k, 0])):
+    for k in range(s, e):                                      # scalar arithmetic: no per-sample arrays
+        ix, iy, iz = wi[k, 0], wi[k, 1], wi[k, 2]
+        if not (np.isfinite(fr[k]) and np.isfinite(ix)):
             continue
-        ci, co = _dot(nref, wi[k]), _dot(nref, wo[k])
+        ox, oy, oz = wo[k, 0], wo[k, 1], wo[k, 2]
+        ci = nref[0] * ix + nref[1] * iy + nref[2] * iz
+        co = nref[0] * ox + nref[1] * oy + nref[2] * oz
         if ci <= cos_max or co <= cos_max:                     # grazing: Eq. 14's 80 degree rule
             continue
-        h = wi[k] + wo[k]
-        lobe = _dot(nref, h) / np.sqrt(_dot(h, h)) > cos_h_max
+        hx, hy, hz = ix + ox, iy + oy, iz + oz
+        lobe = (nref[0] * hx + nref[1] * hy + nref[2] * hz) / np.sqrt(hx * hx + hy * hy + hz * hz) > cos_h_max
         ft = (1.0 - fresnel_scalar(min(ci, 1.0), eta)) * (1.0 - fresnel_scalar(min(co, 1.0), eta))
-        b[cnt] = fr[k] * _dot(n_mesh, wi[k]) / ft             # Eq. 8 divided by the mesh cosine
+        b[cnt] = fr[k] * (n_mesh[0] * ix + n_mesh[1] * iy + n_mesh[2] * iz) / ft   # Eq. 8 over the mesh cosine
         idx[cnt] = k
         in_lobe[cnt] = lobe
         n_out += 0 if lobe else 1
@@ -142,21 +145,37 @@ def _ps_one(n_mesh, nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, mi
     nk = hi - lo
     w = np.ones(nk)
     res = np.empty(nk)
+    absres = np.empty(nk)
+    mat = np.zeros((3, 3))
+    r = np.zeros(3)
     for it in range(n_iter + 1):
-        mat = np.zeros((3, 3))
-        r = np.zeros(3)
+        m00 = m01 = m02 = m11 = m12 = m22 = r0 = r1 = r2 = 0.0
         for j in range(nk):
             k = idx[keep[j]]
-            for p in range(3):
-                r[p] += w[j] * b[keep[j]] * wi[k, p]
-                for q in range(3):
-                    mat[p, q] += w[j] * wi[k, p] * wi[k, q]
+            x, y, z = wi[k, 0], wi[k, 1], wi[k, 2]
+            wj = w[j]
+            wb = wj * b[keep[j]]
+            r0 += wb * x
+            r1 += wb * y
+            r2 += wb * z
+            m00 += wj * x * x
+            m01 += wj * x * y
+            m02 += wj * x * z
+            m11 += wj * y * y
+            m12 += wj * y * z
+            m22 += wj * z * z
+        mat[0, 0], mat[0, 1], mat[0, 2] = m00, m01, m02
+        mat[1, 0], mat[1, 1], mat[1, 2] = m01, m11, m12
+        mat[2, 0], mat[2, 1], mat[2, 2] = m02, m12, m22
+        r[0], r[1], r[2] = r0, r1, r2
         g = _solve3(mat, r)
         if not np.isfinite(g[0]):
             return g
         for j in range(nk):
-            res[j] = b[keep[j]] - _dot(g, wi[idx[keep[j]]])
-        scale = 1.4826 * np.median(np.abs(res)) + 1e-12
+            k = idx[keep[j]]
+            res[j] = b[keep[j]] - (g[0] * wi[k, 0] + g[1] * wi[k, 1] + g[2] * wi[k, 2])
+            absres[j] = abs(res[j])
+        scale = 1.4826 * np.median(absres) + 1e-12
         used, ssq, mean_b = 0, 0.0, 0.0
         for j in range(nk):                                    # Tukey biweight, c = 4.685
             u = res[j] / (4.685 * scale)
@@ -304,7 +323,7 @@ def photometric_normals_ragged(offsets, camera, n_cameras: int, n, wi, wo, fr, e
     PhotometricNormals
     """
     fr = np.asarray(fr, dtype=np.float64)
-    grey = fr.mean(axis=-1) if fr.ndim == 2 else fr
+    grey = sum(fr[:, c] for c in range(fr.shape[1])) / fr.shape[1] if fr.ndim == 2 else fr  # = mean, faster
     n = np.ascontiguousarray(n, dtype=np.float64)
     V, C = len(n), int(n_cameras)
     out = PhotometricNormals(np.full((V, C, 3), np.nan), np.full((V, C), np.nan),

@@ -43,8 +43,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+import math
+
 import numpy as np
 import zarr
+from numba import njit, prange
 
 from skin_model.errors import ProcessingError
 
@@ -52,8 +55,29 @@ LAYOUT = "ragged: fr[offsets[v]:offsets[v+1], rgb], slot = camera * L + led"
 SAMPLE_CHUNK = 1 << 20          # samples per Zarr chunk (12 MB of fr)
 
 
-def _unit(x: np.ndarray) -> np.ndarray:
-    return x / np.linalg.norm(x, axis=-1, keepdims=True)
+@njit(parallel=True, cache=True)
+def directions_kernel(offsets, slot, n_leds, vertices, led_mm, centers_mm, wi, wo):
+    """Unit light and view directions of every ragged sample, from the geometry (as Eq. 8 used it).
+
+    Parameters
+    ----------
+    offsets : ndarray of shape (V + 1,) int64
+    slot : ndarray of shape (S,) int64, ``camera * n_leds + led``
+    n_leds : int
+    vertices : ndarray of shape (V, 3) mm
+    led_mm, centers_mm : ndarray of shape (L, 3), (C, 3) mm
+    wi, wo : ndarray of shape (S, 3), written: ``unit(led - x)``, ``unit(camera - x)``
+    """
+    for v in prange(offsets.shape[0] - 1):
+        x0, x1, x2 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
+        for j in range(offsets[v], offsets[v + 1]):
+            c, l = slot[j] // n_leds, slot[j] % n_leds
+            a0, a1, a2 = led_mm[l, 0] - x0, led_mm[l, 1] - x1, led_mm[l, 2] - x2
+            inv = 1.0 / math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
+            wi[j, 0], wi[j, 1], wi[j, 2] = a0 * inv, a1 * inv, a2 * inv
+            b0, b1, b2 = centers_mm[c, 0] - x0, centers_mm[c, 1] - x1, centers_mm[c, 2] - x2
+            inv = 1.0 / math.sqrt(b0 * b0 + b1 * b1 + b2 * b2)
+            wo[j, 0], wo[j, 1], wo[j, 2] = b0 * inv, b1 * inv, b2 * inv
 
 
 @dataclass
@@ -178,6 +202,11 @@ class LumitexelStore:
     def hdr_unusable(self) -> dict:
         return dict(self.group.attrs.get("hdr_unusable", {}))
 
+    def write_ragged(self, start: int, offsets: np.ndarray, slot: np.ndarray, fr: np.ndarray) -> None:
+        """Append vertices ``start:start + n`` already ragged: ``offsets`` (n + 1,) from 0,
+        ``slot`` (S,) ``camera * L + led`` in increasing order per vertex, ``fr`` (S, 3) all finite."""
+        self._append(start, np.asarray(offsets, np.int64), np.asarray(slot), np.asarray(fr))
+
     def _append(self, start: int, offsets: np.ndarray, slot: np.ndarray, fr: np.ndarray) -> None:
         written = int(self.group.attrs["written_vertices"])
         if start != written:
@@ -245,9 +274,7 @@ class LumitexelStore:
         verts = np.asarray(self.group["vertices"][start:stop])
         normals = np.asarray(self.group["normals"][start:stop])
         offsets = off - a
-        vid = np.repeat(np.arange(stop - start), np.diff(offsets))
-        cam, led = slot // L, slot % L
-        x = verts[vid]
-        wi = _unit(self._leds_mm[led] - x)                # as Eq. 8's irradiance was computed
-        wo = _unit(self._centers[cam] - x)
-        return RaggedLumitexels(offsets, fr, wi, wo, cam, led, normals, verts)
+        wi = np.empty((len(slot), 3))
+        wo = np.empty((len(slot), 3))
+        directions_kernel(offsets, slot, L, np.ascontiguousarray(verts), self._leds_mm, self._centers, wi, wo)
+        return RaggedLumitexels(offsets, fr, wi, wo, slot // L, slot % L, normals, verts)
