@@ -12,7 +12,10 @@ timed separately).  Then the product's
 face's mesh Loop-subdivided to each ``--vertices``: shadow-map visibility
 from every camera and LED, projection into every camera, the HDR merge of
 every (camera, LED), Eq. 8 at every vertex, and the ragged store.  The time
-is fitted as ``merge + a V`` and extrapolated to the paper's 800k vertices.
+is fitted as ``b + a V`` (wall and CPU seconds; ``--leds`` can limit the
+LEDs for a quicker run, and the per-vertex cost, which is per (camera, LED)
+pair, is then scaled to the paper's 2,400 pairs) and extrapolated to the
+paper's 800k vertices.
 The last line printed is a JSON object.
 
 References
@@ -24,6 +27,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import resource
 import shutil
 import sys
 import tempfile
@@ -48,6 +52,12 @@ from skin_model.pipeline.lumitexels import write_lumitexels
 
 EFFECTS = ("specular", "micro_normals", "shadows", "beam_spread")
 EXPOSURES_S = np.array([0.002, 0.016])
+
+
+def cpu_s() -> float:
+    """User + system CPU seconds of this process (all threads): the cost independent of the machine's load."""
+    r = resource.getrusage(resource.RUSAGE_SELF)
+    return r.ru_utime + r.ru_stime
 
 
 class RenderedSession:
@@ -109,12 +119,13 @@ def main() -> dict:
             for p in [c.center_mm for c in cameras.values()] + list(lights.positions_mm.values()):
                 visible_from(mesh, normals, p)
             vis_s = time.perf_counter() - t
-            t = time.perf_counter()
+            t, c0 = time.perf_counter(), cpu_s()
             store = write_lumitexels(session, cameras, levels, lights, mesh, work / f"lt{target}.zarr",
                                      normals, chunk_vertices=2048)
-            total_s = time.perf_counter() - t
+            total_s, total_cpu_s = time.perf_counter() - t, cpu_s() - c0
             samples = store.samples()
-            rows.append({"vertices": len(mesh.vertices), "assembly_s": total_s, "visibility_s": vis_s,
+            rows.append({"vertices": len(mesh.vertices), "assembly_s": total_s, "assembly_cpu_s": total_cpu_s,
+                         "visibility_s": vis_s,
                          "samples_median": float(np.median(samples)), "samples_total": int(samples.sum())})
             print(f"{len(mesh.vertices)} vertices: assembly {total_s:.1f} s (visibility alone {vis_s:.1f} s), "
                   f"median {np.median(samples):.0f} samples", file=sys.stderr)
@@ -124,10 +135,19 @@ def main() -> dict:
     V = np.array([r["vertices"] for r in rows], float)
     T = np.array([r["assembly_s"] for r in rows])
     per_vertex, fixed = np.polyfit(V, T, 1) if len(rows) > 1 else (T[0] / V[0], 0.0)
+    Tc = np.array([r["assembly_cpu_s"] for r in rows])
+    cpu_per_vertex, cpu_fixed = np.polyfit(V, Tc, 1) if len(rows) > 1 else (Tc[0] / V[0], 0.0)
+    pairs = len(rig.leds) * len(rig.cameras)
+    full_pairs = 150 * 16
     result = {"leds": len(rig.leds), "cameras": len(rig.cameras), "size_px": args.size_px,
               "render_s": render_s, "merge_all_pairs_s": merge_s, "rows": rows,
               "fit": {"fixed_s": float(fixed), "per_vertex_us": float(per_vertex * 1e6)},
-              "extrapolated_s": {str(args.target_vertices): float(fixed + per_vertex * args.target_vertices)}}
+              "extrapolated_s": {str(args.target_vertices): float(fixed + per_vertex * args.target_vertices)},
+              "cpu_fit": {"fixed_s": float(cpu_fixed), "per_vertex_us": float(cpu_per_vertex * 1e6),
+                          "per_vertex_and_pair_us": float(cpu_per_vertex * 1e6 / pairs)},
+              # the per-vertex work is per (camera, LED) pair: scale to the paper's 2,400 pairs
+              "extrapolated_cpu_s_paper": float(cpu_fixed * full_pairs / pairs
+                                                + cpu_per_vertex / pairs * full_pairs * args.target_vertices)}
     print(json.dumps(result))
     return result
 
