@@ -7,6 +7,7 @@ camera protocol and are triggered by the controller's own pin changes.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,7 +15,7 @@ import numpy as np
 from dome_host.mcu.link import McuLink
 from dome_sim.camera import SimCamera
 from dome_sim.controller import ControllerProcess, start_controller
-from dome_sim.render.radiance import RadianceCache
+from dome_sim.render.radiance import radiance_source
 from dome_sim.sensor import SensorModel
 from dome_sim.rig import Rig
 from dome_sim.trace import TraceFollower
@@ -36,6 +37,7 @@ class SimulatedDome:
         self.sensor_effects = sensor_effects
         self.controller_args = controller_args
         self._scene = scene
+        self._cache = None
         self.controller: ControllerProcess | None = None
         self.link: McuLink | None = None
         self.follower: TraceFollower | None = None
@@ -47,7 +49,7 @@ class SimulatedDome:
         try:
             self.follower = TraceFollower(str(self.controller.trace_path))
             self.follower.start()
-            cache = RadianceCache(self._scene, self.rig)
+            cache = self._cache = radiance_source(self._scene, self.rig)
             rng = np.random.default_rng(self.rig.seed)
             for spec in self.rig.cameras:
                 faults = {**self.camera_faults.get("*", {}), **self.camera_faults.get(spec.name, {})}
@@ -74,9 +76,32 @@ class SimulatedDome:
     def set_scene(self, scene) -> None:
         """Put another object at the head position (a calibration target, a subject)."""
         self._scene = scene
-        cache = RadianceCache(scene, self.rig)
+        cache = self._cache = radiance_source(scene, self.rig)
         for cam in self.cameras.values():
             cam.radiance = cache
+
+    def prepare_capture(self, channels: tuple[int, ...], progress=None) -> int:
+        """Render the scene under ``channels`` for every camera now, if the scene renders ahead
+        and the images fit its memory budget; returns the shortest trigger period (us) at which
+        the cameras keep up.
+
+        A real camera makes a frame in its trigger slot; a simulated one spends CPU on it (the
+        sensor model, and the render itself when the images could not be kept).  All cameras
+        share one trace-follower thread, so a slot must hold ``n_cameras`` frames; twice the
+        measured cost leaves room for a loaded machine.
+        """
+        ahead = getattr(self._cache, "prepare", None)
+        if ahead is not None:
+            ahead(channels, progress)
+        cam = next(iter(self.cameras.values()))
+        ch = int(channels[0])
+        doses = ((ch, 1e-3),)
+        cam.expose(doses, 1e-3)                      # warm; an image not kept is rendered in each
+        t0 = time.perf_counter()
+        for _ in range(3):
+            cam.expose(doses, 1e-3)
+        per_frame_s = (time.perf_counter() - t0) / 3
+        return int(2.0e6 * per_frame_s * len(self.cameras))
 
     def close(self) -> None:
         if self.link is not None:

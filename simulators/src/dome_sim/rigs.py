@@ -9,11 +9,22 @@ interface names (``dome_host.rigs.providers``): ``link``, ``identity``,
 fiber measurement ``sensor_head`` (the firmware's pump and source LED behind
 the controller link), ``fiber_camera`` and ``fiber_truth``.
 
-Options: ``n_leds``, ``n_cameras``, ``size_px``, ``seed``, ``scene``
-(``sphere`` or ``fluorilon``), ``noise``, ``faults`` ({camera or "*":
-{drop_fraction, corrupt_fraction}}), ``workdir``, ``paper`` (the 150-LED,
-16-camera geodesic dome), ``fiber_seed``, ``fiber_photons``,
-``fiber_time_scale``, ``fiber_leak_at_capture``.
+One simulated rig serves calibration, capture and fiber measurement: by
+default this is the paper's dome (:func:`dome_sim.sim_rig.paper_sim_rig`:
+150 LEDs, 16 cameras, the same seed, frame size and sensor as the
+calibration rig ``dome_sim.targets.provider.SimCalibrationRig``), looking at
+the simulated head (:class:`dome_sim.render.face_scene.FaceScene`).  The
+handle also takes the subject's scan (:meth:`SimRigHandle.scan`) and, before
+a capture, renders what the plan will light (:meth:`SimRigHandle.prepare_capture`).
+
+Options: ``rig`` (``paper``, the default, or ``demo``: the small analytic
+rig of :func:`dome_sim.rig.demo_rig`, chosen too whenever ``n_cameras`` is
+given), ``n_leds``, ``n_cameras``, ``size_px``, ``seed``, ``scene``
+(``face``, the default on the paper rig; ``sphere``, the default on the demo
+rig; ``fluorilon``), ``subject_seed``, ``sensor`` (``full``: the calibration
+rig's sensor model, the default on the paper rig; ``linear``), ``noise``,
+``faults`` ({camera or "*": {drop_fraction, corrupt_fraction}}), ``workdir``,
+``fiber_seed``, ``fiber_photons``, ``fiber_time_scale``, ``fiber_leak_at_capture``.
 """
 
 from __future__ import annotations
@@ -28,13 +39,15 @@ import numpy as np
 from dome_host.mcu.sensor_head import McuSensorHead
 from dome_sim.dome import SimulatedDome
 from dome_sim.interlocks import SimInterlocks
+from dome_sim.render.face_scene import FaceScene
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject
 from dome_sim.rig import demo_rig
+from dome_sim.sim_rig import SIM_RIG, paper_sim_rig, sensor_effects
 from dome_sim.sensor_head.coupled import FirmwareCoupledFiberCamera
 from dome_sim.sensor_head.head import SensorHeadSim
 from dome_sim.sensor_head.media import TABLE1, SkinMedia, nominal_media
 
-SCENES = {"sphere": SphereSubject, "fluorilon": FluorilonTarget}
+SCENES = {"face": FaceScene, "sphere": SphereSubject, "fluorilon": FluorilonTarget}
 
 
 class SimRigHandle:
@@ -74,16 +87,36 @@ class SimRigHandle:
         return self.sensor_head.status().vacuum_kpa
 
     def set_scene(self, scene_name: str) -> None:
-        self.scene = SCENES[scene_name]()
+        self.scene = _scene(scene_name, {})
         self.dome.set_scene(self.scene)
 
+    def prepare_capture(self, leds, progress=None) -> int:
+        """Render the scene under ``leds`` ahead of a capture; returns the shortest trigger
+        period (us) at which the simulated cameras keep up (see :meth:`SimulatedDome.prepare_capture`)."""
+        return self.dome.prepare_capture(tuple(leds), progress)
+
+    def scan(self, session_folder: Path) -> str:
+        """The structured-light scan of the subject, taken on this rig: ``scan/mesh.obj`` in the
+        session folder (with the scanner's defects); returns that path relative to the folder."""
+        from skin_model.geometry.mesh import Mesh, write_obj
+        folder = Path(session_folder) / "scan"
+        folder.mkdir(exist_ok=False)
+        vertices, faces = self.scene.scanner_mesh()
+        write_obj(folder / "mesh.obj", Mesh(np.asarray(vertices, float), np.asarray(faces)))
+        return "scan/mesh.obj"
+
     def write_truth(self, folder: Path) -> Path:
-        """``truth/ground_truth.json``: the scene and the rig as rendered (docs/data-formats.md)."""
+        """``truth/ground_truth.json``: the scene and the rig as rendered (docs/data-formats.md);
+        a mesh scene adds its arrays under ``truth/face/``."""
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=False)
         path = folder / "ground_truth.json"
-        path.write_text(json.dumps({"subject": self.scene.truth(), "rig": self.rig.truth_json()},
+        path.write_text(json.dumps({"subject": self.scene.truth(), "rig": self.rig.truth_json(),
+                                    "sensor": self.dome.sensor_effects},
                                    indent=2, default=float))
+        write_files = getattr(self.scene, "write_truth_files", None)
+        if write_files is not None:
+            write_files(folder)
         return path
 
     def write_fiber_factory_calibration(self, path: Path) -> Path:
@@ -92,21 +125,39 @@ class SimRigHandle:
         return Path(path)
 
 
+def _is_demo(options: dict) -> bool:
+    kind = options.get("rig", "demo" if "n_cameras" in options else "paper")
+    if kind not in ("paper", "demo"):
+        raise ValueError(f"rig option rig={kind!r}: choose 'paper' (150 LEDs, 16 cameras) or 'demo'")
+    return kind == "demo"
+
+
 def _rig(options: dict):
-    if options.get("paper"):
-        from dome_sim.geodesic import paper_rig
-        return paper_rig(int(options.get("seed", 7)), size_px=int(options.get("size_px", 64)))
-    return demo_rig(int(options.get("n_leds", 24)), int(options.get("n_cameras", 3)),
-                    int(options.get("size_px", 160)), int(options.get("seed", 7)))
+    if _is_demo(options):
+        return demo_rig(int(options.get("n_leds", 24)), int(options.get("n_cameras", 3)),
+                        int(options.get("size_px", 160)), int(options.get("seed", 7)))
+    return paper_sim_rig(**{k: options[k] for k in ("seed", "size_px", "n_leds") if k in options})
+
+
+def _scene(name: str, options: dict):
+    if name not in SCENES:
+        raise ValueError(f"rig option scene={name!r}: choose one of {sorted(SCENES)}")
+    if name == "face":
+        return FaceScene(seed=int(options.get("subject_seed", SIM_RIG["seed"])))
+    return SCENES[name]()
 
 
 @contextlib.contextmanager
 def provide(options: dict):
     rig = _rig(options)
-    scene = SCENES[options.get("scene", "sphere")]()
+    demo = _is_demo(options)
+    scene = _scene(options.get("scene", "sphere" if demo else "face"), options)
+    sensor = options.get("sensor", "linear" if demo else "full")
     with contextlib.ExitStack() as stack:
         workdir = options.get("workdir") or stack.enter_context(tempfile.TemporaryDirectory())
         dome = stack.enter_context(SimulatedDome(rig, scene, Path(workdir),
                                                  noise=bool(options.get("noise", True)),
-                                                 camera_faults=options.get("faults")))
+                                                 camera_faults=options.get("faults"),
+                                                 sensor_effects=sensor_effects(sensor,
+                                                                               bool(options.get("noise", True)))))
         yield SimRigHandle(dome, rig, scene, options)

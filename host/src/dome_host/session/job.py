@@ -31,7 +31,7 @@ from dome_host.session.capture import CaptureAborted, run_capture
 from dome_host.session.manifest import session_manifest
 from dome_host.session.plan import CapturePlan
 from dome_host.session.resume import check_rig, plan_from_manifest, prepare_controller, prepare_session
-from dome_host.store.session_store import SessionWriter, new_session
+from dome_host.store.session_store import SessionWriter, new_session, update_json
 
 THUMBNAIL_EVERY_S = 0.3
 PRESSURE_EVERY_S = 0.2
@@ -169,6 +169,8 @@ class CaptureJob:
         if req.resume:
             manifest, only, torn = prepare_session(Path(req.resume))
             check_rig(manifest, handle)
+            plan = plan_from_manifest(manifest)
+            self._prepare(handle, plan.leds, plan.frame_period_us)
             found = prepare_controller(handle.link)
             self._controller_notes(found)
             writer = SessionWriter.reopen(Path(req.resume))
@@ -176,7 +178,6 @@ class CaptureJob:
                            "torn_ledger_bytes": torn, "controller": found,
                            "reset_cause": handle.identity.reset_cause})
             self.catalog.add_session(manifest, writer.path)
-            plan = plan_from_manifest(manifest)
             self._period_s = plan.frame_period_us / 1e6
             return writer, plan, only, manifest
         check_pseudonym(req.subject)
@@ -184,11 +185,14 @@ class CaptureJob:
         if "override" in calibration:
             self.add_fault(f"capturing on an out-of-date calibration, as overridden: "
                            f"{calibration['override']['reason']}", "run the daily calibration soon")
+        leds = tuple(req.leds or led_channels(handle))
+        period_us = self._prepare(handle, leds, req.frame_period_us)
         found = prepare_controller(handle.link)
         self._controller_notes(found)
-        plan = CapturePlan(leds=tuple(req.leds or led_channels(handle)), exposures_us=tuple(req.exposures_us),
+        self._period_s = period_us / 1e6
+        plan = CapturePlan(leds=leds, exposures_us=tuple(req.exposures_us),
                            trigger_lines=dict(handle.trigger_lines), order=req.order,
-                           settle_us=req.settle_us, frame_period_us=req.frame_period_us)
+                           settle_us=req.settle_us, frame_period_us=period_us)
         plan.validate()
         infos = {name: cam.info for name, cam in handle.cameras.items()}
         manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator)
@@ -198,9 +202,26 @@ class CaptureJob:
         write_truth = getattr(handle, "write_truth", None)
         if write_truth is not None:
             write_truth(writer.path / "truth")
+        # a rig with a scanner scans the subject: processing needs the mesh
+        take_scan = getattr(handle, "scan", None)
+        if take_scan is not None:
+            update_json(writer.path / "session.json", {"scan": take_scan(writer.path)})
         manifest = json.loads((writer.path / "session.json").read_text())
         self.catalog.add_session(manifest, writer.path)
         return writer, plan, None, manifest
+
+    def _prepare(self, handle, leds: tuple[int, ...], period_us: int) -> int:
+        """Let a rig that renders its frames (the simulated one) do so ahead; the trigger period,
+        lengthened if its cameras cannot make frames that fast."""
+        prepare = getattr(handle, "prepare_capture", None)
+        if prepare is None:
+            return period_us
+        slowest_us = int(prepare(leds))
+        if slowest_us <= period_us:
+            return period_us
+        self.add_fault(f"the rig's cameras make at most one frame every {slowest_us / 1e3:.0f} ms; "
+                       f"the trigger period is {slowest_us / 1e3:.0f} ms instead of {period_us / 1e3:.0f} ms")
+        return slowest_us
 
     def _controller_notes(self, found: dict) -> None:
         self._update(controller=found)
