@@ -26,12 +26,12 @@ from dome_sim.render.face_scene import CAPTURE_EFFECTS, FaceScene
 from dome_sim.render.mesh_renderer import MeshRenderer
 from dome_sim.rigs import provide
 from dome_sim.sensor import SensorModel
-from dome_sim.sim_rig import paper_sim_rig
+from dome_sim.sim_rig import SIM_RIG, paper_sim_rig
 from skin_model.geometry.ply import read_mesh
 
 pytestmark = pytest.mark.slow
 
-SIZE_PX, LEDS, SEED = 40, (0, 37, 74, 111, 149), 7
+SIZE_PX, LEDS, SEED = 40, (0, 37, 74, 111, 149), SIM_RIG["seed"]
 
 
 def test_a_face_is_captured_under_the_leds_the_trace_lit(tmp_path):

@@ -42,12 +42,27 @@ from dome_sim.interlocks import SimInterlocks
 from dome_sim.render.face_scene import FaceScene
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject
 from dome_sim.rig import demo_rig
-from dome_sim.sim_rig import SIM_RIG, paper_sim_rig, sensor_effects
+from dome_sim.sim_rig import FIBER_HEAD, SIM_RIG, paper_sim_rig, sensor_effects
 from dome_sim.sensor_head.coupled import FirmwareCoupledFiberCamera
 from dome_sim.sensor_head.head import SensorHeadSim
 from dome_sim.sensor_head.media import TABLE1, SkinMedia, nominal_media
 
 SCENES = {"face": FaceScene, "sphere": SphereSubject, "fluorilon": FluorilonTarget}
+FIBER_SITES = ("forehead", "cheek", "chin")
+
+
+def site_media(fiber_seed: int, site: str) -> SkinMedia:
+    """The skin under the fiber head at ``site``, drawn around the paper's Table 1 for that site.
+
+    ("chin" is Table 1's "neck, below the chin"); the spread is a tenth of the table's
+    variance, in line with Fig. 11's extremes.  Seeded by (``fiber_seed``, site): the same
+    site of the same simulated subject is the same skin in every run.
+    """
+    key = {"chin": "neck"}.get(site, site)
+    mean, var = (np.asarray(v, float) for v in TABLE1[key])
+    rng = np.random.default_rng([fiber_seed, sum(map(ord, key))])
+    sigma_tr = mean * np.exp(np.sqrt(0.1 * var) / mean * rng.standard_normal(mean.size))
+    return nominal_media(sigma_tr_mm=sigma_tr)
 
 
 class SimRigHandle:
@@ -59,26 +74,20 @@ class SimRigHandle:
         self.scene = scene
         self.interlocks = SimInterlocks()
         self.sensor_head = McuSensorHead(dome.link)
-        self._fiber_seed = int(options.get("fiber_seed", 0))
+        # the head the calibration rig calibrates (dome_sim.targets.fiber.SimFiberRig): same seed, same defects
+        self._fiber_seed = int(options.get("fiber_seed", options.get("seed", SIM_RIG["seed"])))
         self._fiber_photons = int(options.get("fiber_photons", 200_000))
-        self.fiber_sim = SensorHeadSim(rng=self._fiber_seed, n_photons=self._fiber_photons)
+        self.fiber_sim = SensorHeadSim(rng=self._fiber_seed, n_photons=self._fiber_photons, **FIBER_HEAD)
         self.fiber_camera = FirmwareCoupledFiberCamera(
             self.fiber_sim, self.sensor_head, time_scale=float(options.get("fiber_time_scale", 0.02)),
             leak_at_capture=options.get("fiber_leak_at_capture"))
 
     def place_fiber_head(self, site: str) -> SkinMedia:
-        """Put the same head (same fibers, throughput, placement errors) on another site's skin.
-
-        The site's sigma_tr is drawn around the paper's Table 1 mean for that site
-        ("chin" is Table 1's "neck, below the chin"); the spread is a tenth of the
-        table's variance, in line with Fig. 11's extremes.
-        """
-        key = {"chin": "neck"}.get(site, site)
-        mean, var = (np.asarray(v, float) for v in TABLE1[key])
-        rng = np.random.default_rng([self._fiber_seed, sum(map(ord, key))])
-        sigma_tr = mean * np.exp(np.sqrt(0.1 * var) / mean * rng.standard_normal(mean.size))
-        media = nominal_media(sigma_tr_mm=sigma_tr)
-        self.fiber_sim = SensorHeadSim(media=media, rng=self._fiber_seed, n_photons=self._fiber_photons)
+        """Put the same head (same fibers, throughput, placement errors) on another site's skin
+        (:func:`site_media`); ``dome fiber measure`` tells the rig where the head was placed."""
+        media = site_media(self._fiber_seed, site)
+        self.fiber_sim = SensorHeadSim(media=media, rng=self._fiber_seed, n_photons=self._fiber_photons,
+                                       **FIBER_HEAD)
         self.fiber_camera.sim = self.fiber_sim
         return media
 
@@ -111,8 +120,10 @@ class SimRigHandle:
         folder = Path(folder)
         folder.mkdir(parents=True, exist_ok=False)
         path = folder / "ground_truth.json"
+        skin = {site: {k: np.asarray(v).tolist() for k, v in vars(site_media(self._fiber_seed, site)).items()}
+                for site in FIBER_SITES}
         path.write_text(json.dumps({"subject": self.scene.truth(), "rig": self.rig.truth_json(),
-                                    "sensor": self.dome.sensor_effects},
+                                    "sensor": self.dome.sensor_effects, "fiber_skin": skin},
                                    indent=2, default=float))
         write_files = getattr(self.scene, "write_truth_files", None)
         if write_files is not None:

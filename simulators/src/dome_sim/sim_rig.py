@@ -16,8 +16,10 @@ from __future__ import annotations
 from dome_sim.geodesic import paper_rig
 from dome_sim.rig import Rig
 
-SIM_RIG = {"seed": 7, "size_px": 200, "n_leds": 150}
+SIM_RIG = {"seed": 3, "size_px": 320, "n_leds": 150}
 SENSORS = ("full", "linear")
+# the fiber sensor head's manufacturing errors (dome_sim.sensor_head.SensorHeadSim), drawn from the seed
+FIBER_HEAD = {"radius_error_mm": 0.03, "spot_jitter_px": 0.3}
 
 
 def paper_sim_rig(seed: int = SIM_RIG["seed"], size_px: int = SIM_RIG["size_px"],

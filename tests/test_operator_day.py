@@ -1,0 +1,73 @@
+"""The operator guide's day, command by command, on the simulated rig from a fresh store.
+
+``dome calibrate daily --sim``, ``dome doctor --sim``, ``dome capture run --sim
+--subject S0001``, ``dome fiber measure`` at the forehead, cheek and chin, and
+``dome process SESSION`` (by uid), through the CLI's ``main`` in this process
+as a technician would type them (docs/operator-guide.md, "A day on the
+simulated rig").  Then the same day as ``dome demo`` runs it
+(``dome_sim.demo.day.run_day``) at the same rig options: both must leave the
+same face model package, file for file, and since the simulated rig is seeded
+throughout (frames, calibration captures, fiber Monte Carlo), with equal
+values.  A reduced rig (10 LEDs) keeps it to minutes.
+"""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from dome_host.cli import main
+from dome_sim.demo.day import DemoSettings, run_day
+from skin_model.model import read_face_model
+
+pytestmark = pytest.mark.slow
+
+N_LEDS = 10
+SITES = ("forehead", "cheek", "chin")
+
+
+def _dome(capsys, *argv) -> dict:
+    code = main(["--json", *map(str, argv)])
+    out = capsys.readouterr()
+    assert code == 0, (argv, out.err[-2000:])
+    return json.loads(out.out.strip().splitlines()[-1])
+
+
+def _package(folder: Path) -> dict:
+    return {p.relative_to(folder).as_posix(): p for p in sorted(folder.rglob("*")) if p.is_file()}
+
+
+def test_the_operator_guides_day_gives_the_demos_face_model(tmp_path, capsys):
+    store = tmp_path / "store"
+    rig = ["--sim", "--rig-opt", f"n_leds={N_LEDS}"]
+    cal = _dome(capsys, "calibrate", "daily", "--sim", "--store", store, "--rig-option", f"n_leds={N_LEDS}")
+    assert cal["ok"]
+    doctor = _dome(capsys, "doctor", "--store", store, *rig)
+    assert doctor["go"], [c for c in doctor["checks"] if not c["ok"]]
+    # capture straight after the calibration finds the set (no `dome doctor` needed for that)
+    captured = _dome(capsys, "capture", "run", "--store", store, "--subject", "S0001", *rig)
+    assert captured["status"] == "complete"
+    session = Path(captured["session"])
+    for site in SITES:
+        _dome(capsys, "fiber", "measure", "--site", site, "--session", session, *rig)
+    processed = _dome(capsys, "process", captured["uid"][:8], "--store", store, "--map-size", 512)
+    package = Path(processed["face_model"])
+    model = read_face_model(package)
+    assert set(model.provenance["subsurface"]["sites"]) == set(SITES)
+
+    demo = tmp_path / "demo"
+    run_day(demo, DemoSettings(n_leds=N_LEDS, map_size=512))
+    [demo_package] = list((demo / "store").glob("sub-S0001/ses-*/derivatives/*/face_model"))
+    ours, theirs = _package(package), _package(demo_package)
+    assert set(ours) == set(theirs)
+    demo_model = read_face_model(demo_package)
+    np.testing.assert_array_equal(model.albedo, demo_model.albedo)
+    np.testing.assert_array_equal(model.normal, demo_model.normal)
+    for key in model.brdf:
+        np.testing.assert_array_equal(model.brdf[key], demo_model.brdf[key])
+    np.testing.assert_array_equal(model.subsurface.sigma_a, demo_model.subsurface.sigma_a)
+    np.testing.assert_array_equal(model.subsurface.sigma_tr, demo_model.subsurface.sigma_tr)
+    assert model.provenance["subsurface"]["sites"] == demo_model.provenance["subsurface"]["sites"]
