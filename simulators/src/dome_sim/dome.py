@@ -21,6 +21,9 @@ from dome_sim.rig import Rig
 from dome_sim.trace import TraceFollower
 
 
+MEMORY_BUDGET_BYTES = 4 * 1024**3      # what a capture may keep of noise-free signals (float32)
+
+
 class SimulatedDome:
     """Context manager: ``with SimulatedDome(rig, scene, workdir) as dome: dome.link, dome.cameras``."""
 
@@ -37,7 +40,6 @@ class SimulatedDome:
         self.sensor_effects = sensor_effects
         self.controller_args = controller_args
         self._scene = scene
-        self._cache = None
         self.controller: ControllerProcess | None = None
         self.link: McuLink | None = None
         self.follower: TraceFollower | None = None
@@ -49,7 +51,7 @@ class SimulatedDome:
         try:
             self.follower = TraceFollower(str(self.controller.trace_path))
             self.follower.start()
-            cache = self._cache = radiance_source(self._scene, self.rig)
+            cache = radiance_source(self._scene, self.rig)
             rng = np.random.default_rng(self.rig.seed)
             for spec in self.rig.cameras:
                 faults = {**self.camera_faults.get("*", {}), **self.camera_faults.get(spec.name, {})}
@@ -76,32 +78,36 @@ class SimulatedDome:
     def set_scene(self, scene) -> None:
         """Put another object at the head position (a calibration target, a subject)."""
         self._scene = scene
-        cache = self._cache = radiance_source(scene, self.rig)
+        cache = radiance_source(scene, self.rig)
         for cam in self.cameras.values():
-            cam.radiance = cache
+            cam.set_radiance(cache)
 
     def prepare_capture(self, channels: tuple[int, ...], progress=None) -> int:
-        """Render the scene under ``channels`` for every camera now, if the scene renders ahead
-        and the images fit its memory budget; returns the shortest trigger period (us) at which
-        the cameras keep up.
+        """Render the scene under ``channels`` for every camera now and keep each as its sensor's
+        noise-free signal (when that fits :data:`MEMORY_BUDGET_BYTES`); returns the shortest
+        trigger period (us) at which the cameras keep up.
 
-        A real camera makes a frame in its trigger slot; a simulated one spends CPU on it (the
-        sensor model, and the render itself when the images could not be kept).  All cameras
-        share one trace-follower thread, so a slot must hold ``n_cameras`` frames; twice the
-        measured cost leaves room for a loaded machine.
+        LEDs are the outer loop, so each LED's shadow map and subsurface blur serve all 16
+        cameras.  A real camera makes a frame in its trigger slot; a simulated one spends CPU on
+        it (the sensor's noise, response and ADC, and the render too when nothing could be kept).
+        All cameras share one trace-follower thread, so a slot must hold ``n_cameras`` frames;
+        twice the measured cost leaves room for a loaded machine.
         """
-        ahead = getattr(self._cache, "prepare", None)
-        if ahead is not None:
-            ahead(channels, progress)
-        cam = next(iter(self.cameras.values()))
-        ch = int(channels[0])
-        doses = ((ch, 1e-3),)
-        cam.expose(doses, 1e-3)                      # warm; an image not kept is rendered in each
+        channels = [int(c) for c in channels]
+        cams = list(self.cameras.values())
+        if sum(c.signal_bytes() for c in cams) * len(channels) <= MEMORY_BUDGET_BYTES:
+            for k, ch in enumerate(channels):
+                for cam in cams:
+                    cam.prepare(ch)
+                if progress is not None:
+                    progress(k + 1, len(channels))
+        doses = ((channels[0], 1e-3),)
+        cams[0].expose(doses, 1e-3)                  # warm; an LED not kept is rendered in each
         t0 = time.perf_counter()
         for _ in range(3):
-            cam.expose(doses, 1e-3)
+            cams[0].expose(doses, 1e-3)
         per_frame_s = (time.perf_counter() - t0) / 3
-        return int(2.0e6 * per_frame_s * len(self.cameras))
+        return int(2.0e6 * per_frame_s * len(cams))
 
     def close(self) -> None:
         if self.link is not None:

@@ -26,6 +26,7 @@ from dome_host.errors import CameraError, DomeError
 from dome_host.rigs.providers import open_rig
 from dome_host.session.job import CaptureJob, CaptureRequest
 from skin_model.pipeline.face_model_run import process_to_face_model
+from dome_sim.controller import firmware_binary
 from dome_sim.demo.report import write_report
 from dome_sim.rigs import FIBER_SITES
 from dome_sim.sim_rig import SIM_RIG
@@ -107,12 +108,13 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
     prog = Progress(total=7)
     options = {**rig_options(settings), "scene": settings.scene, "sensor": settings.sensor,
                "workdir": str(out / "rig"), "faults": camera_faults}
+    firmware_binary()           # the simulated dome's controller: say at once if it is not built
+    prog.stage("daily calibration (dome calibrate daily): caps and diffusers, ChArUco board, colour chart, "
+               "Fluorilon under every LED, fiber head on its references")
+    calib_folder = _calibrate(store, settings)
     prog.stage(f"starting the simulated dome: native controller, 16 cameras at {settings.size_px} px, "
                f"{settings.n_leds} LEDs, fiber sensor head")
     with open_rig("sim", options) as handle:
-        prog.stage("daily calibration (dome calibrate daily): caps and diffusers, ChArUco board, colour chart, "
-                   "Fluorilon under every LED, fiber head on its references")
-        calib_folder = _calibrate(store, settings)
         prog.stage(f"capturing subject {SUBJECT_ID} (dome capture run): {settings.n_leds} LEDs x "
                    f"{len(settings.exposures_us)} exposures x {len(handle.cameras)} cameras, and the scan")
         summary = _capture(handle, store, settings)

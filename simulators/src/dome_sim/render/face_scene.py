@@ -11,12 +11,13 @@ firmware's pin trace do the rest, exactly as for the sphere.
 
 Rendering a (camera, LED) image of the head costs tens of milliseconds, far
 more than a trigger slot at 12 fps leaves for 16 cameras, so a capture first
-renders every image its plan needs (:meth:`MeshRadianceCache.prepare`, LED
-by LED so that each shadow map is rasterised once) and the cameras then
-only expose them.  When the images would not fit ``memory_budget_bytes``
-(the full 1300 x 1030 at 150 LEDs is ~38 GB of float32), nothing is kept and
-each frame is rendered when its trigger falls: the rig then asks for a
-trigger period long enough for that (:meth:`dome_sim.dome.SimulatedDome.prepare_capture`).
+renders every image its plan needs, LED by LED so that each shadow map and
+subsurface blur serves all cameras, and each camera keeps it as its sensor's
+noise-free signal (:meth:`dome_sim.dome.SimulatedDome.prepare_capture`); a
+trigger then costs only the sensor's noise, response and ADC.  When that
+would not fit the memory budget (the full 1300 x 1030 at 150 LEDs), each
+frame is rendered when its trigger falls, and the rig asks for a trigger
+period long enough for that.
 
 The scanner's mesh (with its planted defects, :mod:`dome_sim.subjects.scanner`)
 is what processing gets of the shape; the clean mesh and every per-vertex
@@ -25,8 +26,6 @@ and per-texel truth are written beside the session by :meth:`write_truth_files`.
 
 from __future__ import annotations
 
-import threading
-import time
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -37,7 +36,6 @@ from dome_sim.rig import CameraSpec, Rig
 from dome_sim.subjects import FaceSubject, make_face
 
 CAPTURE_EFFECTS = ("specular", "micro_normals", "shadows", "subsurface", "beam_spread")
-MEMORY_BUDGET_BYTES = 6 * 1024**3
 
 
 @dataclass
@@ -73,47 +71,15 @@ class FaceScene:
 
 
 class MeshRadianceCache:
-    """Radiance images (H, W, 3) of a mesh scene per (camera, LED), rendered ahead of a capture."""
+    """Radiance images (H, W, 3) of a mesh scene per (camera, LED), rendered when asked.
 
-    def __init__(self, renderer: MeshRenderer, rig: Rig, memory_budget_bytes: int = MEMORY_BUDGET_BYTES):
+    Nothing is kept here: the cameras keep what a capture needs, already through their
+    sensors' noise-free front end (:meth:`dome_sim.camera.SimCamera.prepare`).
+    """
+
+    def __init__(self, renderer: MeshRenderer, rig: Rig):
         self.renderer, self.rig = renderer, rig
-        self.memory_budget_bytes = int(memory_budget_bytes)
         self._index = {c.name: i for i, c in enumerate(rig.cameras)}
-        self._images: dict = {}
-        self._lock = threading.Lock()
-        self.render_s = 0.0
-
-    def bytes_for(self, n_leds: int) -> int:
-        """Memory (bytes) of every camera's float32 image under ``n_leds`` LEDs."""
-        return sum(4 * 3 * c.width * c.height for c in self.rig.cameras) * int(n_leds)
-
-    def fits(self, n_leds: int) -> bool:
-        return self.bytes_for(n_leds) <= self.memory_budget_bytes
-
-    def prepare(self, channels, progress=None) -> bool:
-        """Render every camera under each of ``channels`` now; False (nothing kept) if over budget.
-
-        ``progress(done, total)`` is told after each LED.
-        """
-        channels = [int(c) for c in channels]
-        if not self.fits(len(channels)):
-            return False
-        t0 = time.perf_counter()
-        for k, ch in enumerate(channels):
-            for cam in self.rig.cameras:
-                if (cam.name, ch) not in self._images:
-                    img = self.renderer.render(self._index[cam.name], ch)
-                    with self._lock:
-                        self._images[(cam.name, ch)] = img
-            if progress is not None:
-                progress(k + 1, len(channels))
-        self.render_s += time.perf_counter() - t0
-        return True
 
     def image(self, cam: CameraSpec, channel: int) -> np.ndarray:
-        key = (cam.name, int(channel))
-        with self._lock:
-            img = self._images.get(key)
-        if img is not None:
-            return img
         return self.renderer.render(self._index[cam.name], int(channel))
