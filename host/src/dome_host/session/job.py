@@ -26,6 +26,7 @@ from dome_host.store.capture_lock import CaptureLock
 from dome_host.rigs.providers import led_channels
 from dome_host.daemon.thumbnails import thumbnail
 from dome_host.errors import DomeError, SafetyShutdown
+from dome_host.mcu.plan import DEFAULT_LIMITS
 from dome_host.protocol.dictionary import COMMANDS
 from dome_host.session.capture import CaptureAborted, run_capture
 from dome_host.session.manifest import session_manifest
@@ -219,9 +220,14 @@ class CaptureJob:
         slowest_us = int(prepare(leds))
         if slowest_us <= period_us:
             return period_us
+        n_steps = len(leds) * len(self.request.exposures_us)
+        longest_us = DEFAULT_LIMITS.max_plan_us // max(n_steps, 1) - 1_000     # the firmware's sequence cap
+        chosen = max(period_us, min(slowest_us, longest_us))
         self.add_fault(f"the rig's cameras make at most one frame every {slowest_us / 1e3:.0f} ms; "
-                       f"the trigger period is {slowest_us / 1e3:.0f} ms instead of {period_us / 1e3:.0f} ms")
-        return slowest_us
+                       f"the trigger period is {chosen / 1e3:.0f} ms instead of {period_us / 1e3:.0f} ms"
+                       + ("" if chosen >= slowest_us else
+                          " (the longest the firmware's sequence cap allows: late frames are re-shot)"))
+        return chosen
 
     def _controller_notes(self, found: dict) -> None:
         self._update(controller=found)
