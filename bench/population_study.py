@@ -82,15 +82,20 @@ def measure_sites(subject, rng, step: float, n_photons: int, cache_dir) -> dict:
     """sigma_tr per fiber site from the simulated sensor head's Monte Carlo profiles."""
     from dome_sim.sensor_head.layout import default_layout
     from dome_sim.sensor_head.media import SkinMedia, fiber_averaged_profile
+    from dome_sim.sensor_head.profile_table import UNIT_R_MAX
 
     layout = default_layout()
     radius = np.asarray(layout.radius_mm)
-    use = (radius >= 1.0) & (radius <= 8.0)
+    core_mm = 0.5 * layout.core_diameter_mm
     out = {}
     for i, site in enumerate(SITES):
         sigma_tr = np.asarray(subject.sigma_tr_sites_per_mm[i])
         sa, ss = site_media(subject.albedo_rgb, sigma_tr, step)
-        truth = fiber_averaged_profile(SkinMedia(sa, ss), radius[use], 0.5 * layout.core_diameter_mm,
+        # The Monte Carlo tallies 64 transport mean free paths: in dense skin (large
+        # sigma_t') that is less than 8 mm, and the fit takes the fibers it covers.
+        r_max = min(8.0, 0.9 * UNIT_R_MAX / float(np.max(sa + ss)) - core_mm)
+        use = (radius >= 1.0) & (radius <= r_max)
+        truth = fiber_averaged_profile(SkinMedia(sa, ss), radius[use], core_mm,
                                        n_photons=n_photons, cache_dir=cache_dir)
         refl = truth.reflectance_mm2 * (1.0 + 0.02 * rng.standard_normal(truth.reflectance_mm2.shape))
         fit = fit_profile(radius[use], refl, model="pbd")

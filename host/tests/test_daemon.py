@@ -66,7 +66,7 @@ def test_a_busy_port_is_reported_before_the_daemon_says_it_serves(tmp_path, caps
     with socket.socket() as holder:
         holder.bind(("127.0.0.1", 0))
         holder.listen()
-        with pytest.raises(HardwareError, match="cannot listen"):
+        with pytest.raises(UsageError, match="cannot listen"):  # exit 2: choose another port
             serve(tmp_path, port=holder.getsockname()[1])
     assert "serving" not in capsys.readouterr().out
 

@@ -12,7 +12,7 @@ import contextlib
 import json
 from pathlib import Path
 
-from dome_formats.ledger import session_state
+from dome_formats.ledger import read_ledger, session_state
 from dome_formats.session import MANIFEST_FILE
 from dome_host.catalog import Catalog
 from dome_host.commands.capture import run_job
@@ -58,6 +58,9 @@ def _find(args) -> dict:
 def _reading(folder, kept: str):
     """A damaged ``session.json`` or ledger line as a sentence (exit 3) instead of a traceback."""
     try:
+        bad = read_ledger(Path(folder)).bad_lines
+        if bad:
+            raise ValueError(f"line {', '.join(map(str, bad[:5]))} of events.jsonl does not parse")
         yield
     except ValueError as exc:
         raise DomeError(f"the session {folder} has a damaged line in events.jsonl or session.json "

@@ -37,6 +37,12 @@ class Session:
             state = session_state(path)
         except SessionFormatError as exc:
             raise SessionDataError(str(exc)) from exc
+        bad = state.ledger.bad_lines
+        if bad:     # a whole line that does not parse: which frame it stood for is unknown
+            raise SessionDataError(
+                f"the session {path} cannot be processed: line{'s' if len(bad) > 1 else ''} "
+                f"{', '.join(map(str, bad[:5]))} of its events.jsonl do{'' if len(bad) > 1 else 'es'} "
+                "not parse (damaged after capture); check it with 'dome session validate'")
         return cls(path, state.view(), state.ledger.entries, state.ledger.torn_bytes)
 
     @property
