@@ -145,7 +145,10 @@ class Catalog:
 
         With ``override_reason`` a stale (or missing) calibration is accepted
         and the block carries ``override: {reason, age_hours, valid_hours, time}``.
+        The calibration folders are indexed first, so a set that ``dome calibrate
+        daily`` has just written is the one found.
         """
+        self.sync_calibrations()
         latest = self.latest_calibration()
         if latest is not None and not latest["stale"]:
             return {"uid": latest["uid"], "folder": str(Path("..") / ".." / latest["folder"]),
@@ -220,16 +223,25 @@ class Catalog:
 
     # ---- rebuilding from the folders
 
-    def sync(self) -> dict:
-        """Index every calibration folder and session folder of the store; returns counts."""
-        n_cal = n_ses = 0
+    def sync_calibrations(self) -> int:
+        """Index every complete calibration set (``calibration/*/qc.json`` with a uid); returns the count."""
+        n_cal = 0
         for qc in sorted(self.store.glob("calibration/*/qc.json")):
-            meta = json.loads(qc.read_text())
+            try:
+                meta = json.loads(qc.read_text())
+            except ValueError:
+                continue        # a set being written: qc.json is its last file
             if "uid" in meta and "time" in meta:
                 self.add_calibration(meta["uid"], meta["time"],
                                      meta.get("valid_hours", DEFAULT_VALID_HOURS),
                                      str(qc.parent.relative_to(self.store)))
                 n_cal += 1
+        return n_cal
+
+    def sync(self) -> dict:
+        """Index every calibration folder and session folder of the store; returns counts."""
+        n_cal = self.sync_calibrations()
+        n_ses = 0
         for doc in sorted(self.store.glob(f"{SESSION_GLOB}/{MANIFEST_FILE}")):
             try:
                 self.add_session(session_state(doc.parent).view(), doc.parent)

@@ -197,3 +197,15 @@ class Interlocks:
             self._req.release()
         except Exception:       # noqa: BLE001 - a chip already gone is released
             pass
+
+
+def describe_interlocks(state) -> str:
+    """An interlock chain's state in plain words (a guard's refusal, a rig check's line)."""
+    if not getattr(state, "readable", True):
+        return "the interlock lines cannot be read"
+    parts = []
+    if state.estop:
+        parts.append("the e-stop is pressed")
+    if not state.door_closed:
+        parts.append("the dome door is open")
+    return " and ".join(parts) or "the interlocks are safe"

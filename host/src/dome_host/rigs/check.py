@@ -84,14 +84,14 @@ def controller_checks(cfg: LabRigConfig, stack: contextlib.ExitStack):
 def interlock_checks(cfg: LabRigConfig, stack: contextlib.ExitStack) -> list[Check]:
     if cfg.interlocks is None:
         return [Check("interlocks", True, "none configured (the controller's e-stop input still works)")]
-    from dome_host.session.interlock_guard import describe
+    from dome_host.devices.interlocks import describe_interlocks
     try:
         lines = open_interlocks(cfg.interlocks)
     except DomeError as err:
         return [_failed("interlocks", err)]
     stack.callback(lines.close)
     state = lines.state()
-    return [Check("interlocks", state.safe, f"{cfg.interlocks.chip}: {describe(state)}",
+    return [Check("interlocks", state.safe, f"{cfg.interlocks.chip}: {describe_interlocks(state)}",
                   "close the door and release the e-stop; if they are, check the wiring and active_level")]
 
 

@@ -15,18 +15,8 @@ from __future__ import annotations
 
 import contextlib
 
+from dome_host.devices.interlocks import describe_interlocks
 from dome_host.errors import SafetyShutdown
-
-
-def describe(state) -> str:
-    if not getattr(state, "readable", True):
-        return "the interlock lines cannot be read"
-    parts = []
-    if state.estop:
-        parts.append("the e-stop is pressed")
-    if not state.door_closed:
-        parts.append("the dome door is open")
-    return " and ".join(parts) or "the interlocks are safe"
 
 
 def require_safe(handle) -> None:
@@ -36,7 +26,7 @@ def require_safe(handle) -> None:
         return
     state = interlocks.state()
     if not state.safe:
-        raise SafetyShutdown(f"capture not started: {describe(state)}",
+        raise SafetyShutdown(f"capture not started: {describe_interlocks(state)}",
                              hint="close the door and release the e-stop, then start again")
 
 
@@ -61,7 +51,7 @@ class InterlockGuard:
     def _on_event(self, event) -> None:
         if not self._active or event.state.safe or self.tripped:
             return
-        self.tripped = describe(event.state)
+        self.tripped = describe_interlocks(event.state)
         with contextlib.suppress(Exception):       # the link may already be down: the hardware path holds
             self.handle.link.emergency_stop()
         self.abort.set()

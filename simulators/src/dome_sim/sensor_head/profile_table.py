@@ -15,7 +15,7 @@ in red, on two idle cores).  The three media of the head's default skin
 (``ALPHA_AVG_FAIR``, g = 0.9, eta = 1.38, seed 0) are therefore tabulated in
 ``data/skin_unit_g09.npz`` (about 20 kB), made by::
 
-    python3 -m uv run --frozen python -m dome_sim.sensor_head.profile_table --photons 300000
+    python3 -m uv run --frozen python -m dome_sim.sensor_head.make_profile_table --photons 300000
 
 A request for at most the table's photons with the same seed gets the
 table: a more exact truth, not a kinder one (the Monte Carlo error is no
@@ -33,7 +33,6 @@ References
 
 from __future__ import annotations
 
-import argparse
 from dataclasses import dataclass
 from functools import lru_cache
 from pathlib import Path
@@ -132,21 +131,3 @@ def build_table(alpha_primes, g: float, eta: float, n_photons: int, seed: int, p
         g=np.full(len(rows), g), eta=np.full(len(rows), eta), seed=np.full(len(rows), seed),
         n_photons=np.full(len(rows), n_photons))
     _table.cache_clear()
-
-
-def main(argv: list[str] | None = None) -> None:
-    from dome_sim.sensor_head.media import SKIN_G, nominal_media
-
-    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    ap.add_argument("--photons", type=int, default=300_000)
-    ap.add_argument("--seed", type=int, default=0)
-    ap.add_argument("--out", type=Path, default=TABLE_PATH)
-    args = ap.parse_args(argv)
-    m = nominal_media(g=SKIN_G)
-    alphas = [reduced_albedo(a, s) for a, s in zip(m.sigma_a, m.sigma_s_prime)]
-    build_table(alphas, m.g, m.eta, args.photons, args.seed, args.out)
-    print(f"wrote {args.out}: alpha' = {alphas}, g = {m.g}, {args.photons} photons")
-
-
-if __name__ == "__main__":
-    main()
