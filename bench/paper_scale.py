@@ -47,6 +47,7 @@ from skin_model.geometry.mesh import Mesh
 from skin_model.geometry.subdivide import subdivide_to
 from skin_model.maps.face_maps import write_face_maps
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.face_stage import SPECULAR_NORMALS, specular_pass
 from skin_model.pipeline.process import _normals, select_models, uniform_fit
 from skin_model.pipeline.scaleout import map_chunks
 
@@ -102,6 +103,8 @@ def main() -> dict:
     ap.add_argument("--keep", action="store_true", help="keep the lumitexel store afterwards")
     ap.add_argument("--normal-noise-deg", type=float, default=1.5,
                     help="per-axis tilt of the true normals from the mesh's (micro-geometry), degrees")
+    ap.add_argument("--specular-normals", choices=SPECULAR_NORMALS, default="diffuse",
+                    help="normals of the specular pass after the corrected normals ('mesh': no pass)")
     args = ap.parse_args()
     print("paper-scale run: lumitexels are SYNTHESISED directly (Eqs. 8, 10, 12), not rendered "
           "from 4,800 frames and HDR-merged", flush=True)
@@ -128,8 +131,9 @@ def main() -> dict:
              "albedo": np.array([0.62, 0.45, 0.36]) * rng.uniform(0.9, 1.1, (V, 1))}
     args.out.mkdir(parents=True, exist_ok=True)
     store_path = args.out / "lumitexels.zarr"
-    if store_path.exists():
-        shutil.rmtree(store_path)
+    for old in (store_path, args.out / "pass_normals.zarr"):
+        if old.exists():
+            shutil.rmtree(old)
     t = time.perf_counter()
     store = LumitexelStore.create(store_path, mesh.vertices, n_mesh, [c.name for c in rig.cameras],
                                   [l.channel for l in rig.leds], chunk_vertices=args.chunk_vertices)
@@ -142,7 +146,8 @@ def main() -> dict:
 
     t = time.perf_counter()
     k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
-    r = map_chunks(store, {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)},
+    settings = {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)}
+    r = map_chunks(store, settings,
                    progress=lambda d, n: print(f"  chunk {d}/{n}", flush=True) if d % 50 == 0 or d == n else None)
     times["chunk_stages_s"] = time.perf_counter() - t
     times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
@@ -152,10 +157,16 @@ def main() -> dict:
     times["uniform_and_selection_s"] = time.perf_counter() - t
     t = time.perf_counter()
     nrm = _normals(mesh, r, refine=True)
+    times["normals_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    first = r
+    r = specular_pass(store, args.out, r, nrm, settings, args.specular_normals)
+    times["specular_pass_s"] = time.perf_counter() - t
+    t = time.perf_counter()
     ok = (r["ts_status"] == 0) & (r["ts_rho_s"] <= 9.8)
     rho_f, _ = fill_from_neighbours(nrm["avg"], r["ts_rho_s"], ok)
     m_f, _ = fill_from_neighbours(nrm["avg"], r["ts_shape"], ok, log=True)
-    times["normals_fill_positions_s"] = time.perf_counter() - t
+    times["fill_s"] = time.perf_counter() - t
     t = time.perf_counter()
     groups = {"albedo": {f"albedo.{c}": r["albedo"][:, k] for k, c in enumerate("RGB")},
               "specular": {"ts.rho_s": rho_f, "ts.m": m_f},
@@ -166,6 +177,7 @@ def main() -> dict:
     def rel(est, tru, mask):
         return float(np.nanmedian(np.abs(est[mask] / tru[mask] - 1)))
 
+    first_ok = (first["ts_status"] == 0) & (first["ts_rho_s"] <= 9.8)
     ang = np.degrees(np.arccos(np.clip(np.sum(nrm["corrected"] * truth["normals"], 1), -1, 1)))
     result = {
         "vertices": V, "leds": len(leds), "cameras": len(cams),
@@ -180,6 +192,11 @@ def main() -> dict:
             "m_median_rel": rel(r["ts_shape"], truth["m"], ok),
             "normal_corrected_deg_median": float(np.nanmedian(ang)),
         },
+        "specular_normals": args.specular_normals,
+        "errors_vs_truth_first_pass": {
+            "albedo_median_rel": rel(first["albedo"], truth["albedo"], first["usable"]),
+            "rho_s_median_rel": rel(first["ts_rho_s"], truth["rho_s"], first_ok),
+            "m_median_rel": rel(first["ts_shape"], truth["m"], first_ok)},
         "fitted_fraction": float(ok.mean()),
         "uniform_ts": {"rho_s": float(uniform.rho_s), "m": float(uniform.m)},
         "model_choice": {c.region: c.chosen for _, c, _ in choices},

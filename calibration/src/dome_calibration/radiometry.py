@@ -1,4 +1,7 @@
-"""Camera radiometry: black level, response curve, linearity, vignetting.
+"""Camera radiometry: black level, response curve, linearity, vignetting (the fits).
+
+The model these fits parametrise, and that processing applies before Eq. 8,
+is :class:`skin_model.radiometry.CameraRadiometry` (one place for both).
 
 Response.  A flat field (a uniform diffuser over the lens) is shot at an
 exposure bracket t_k.  The mean raw count above black of a small central
@@ -24,12 +27,10 @@ calibration and compensation", ICCV 2005.
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import numpy as np
 from scipy.optimize import least_squares
 
-from skin_model.hdr import merge_hdr
+from skin_model.radiometry.camera import CameraRadiometry
 
 RESPONSE_DEGREE = 4        # a cubic response is exactly representable; one degree spare
 ROI_FRACTION = 0.2         # central box, as a fraction of each side, for the response means
@@ -39,79 +40,6 @@ USABLE_MARGIN = 0.97       # the usable maximum sits this far below the plateau
 
 class RadiometryError(ValueError):
     """Frames that cannot calibrate a camera's radiometry; the message says why."""
-
-
-@dataclass
-class CameraRadiometry:
-    """One camera's radiometric calibration.
-
-    Attributes
-    ----------
-    black_level : ndarray of shape (C,), raw DN of no light
-    response_b : ndarray of shape (J,), y = sum_j b_j x^j (b_1 = 1), DN above black of linear x
-    usable_max_dn : float, raw DN above which a pixel is treated as saturated
-    vignetting_k : (k1, k2); vignetting_centre_rc : (row, col) px; shape_hw : (H, W)
-    linearity_error : float, EMVA-style max |y - x| / y over the usable range (before correction)
-    response_residual : float, relative rms of the bracket means against the fit
-    """
-
-    black_level: np.ndarray
-    response_b: np.ndarray
-    usable_max_dn: float
-    vignetting_k: tuple[float, float] = (0.0, 0.0)
-    vignetting_centre_rc: tuple[float, float] = (0.0, 0.0)
-    shape_hw: tuple[int, int] = (0, 0)
-    linearity_error: float = 0.0
-    response_residual: float = 0.0
-    vignetting_residual: float = 0.0
-    bit_depth: int = 12
-
-    def response(self, x: np.ndarray) -> np.ndarray:
-        """DN above black (same shape) of linear counts ``x``."""
-        x = np.asarray(x, float)
-        return sum(b * x ** (j + 1) for j, b in enumerate(self.response_b))
-
-    def inverse_lut(self) -> np.ndarray:
-        """Linear counts above black (2^bits,) for each raw code (``merge_hdr``'s ``response``)."""
-        dn = np.arange(1 << self.bit_depth, dtype=float) - float(np.mean(self.black_level))
-        top = 1.2 * (self.usable_max_dn - float(np.mean(self.black_level)))
-        x = np.linspace(0.0, top, 4096)
-        y = self.response(x)
-        falls = np.nonzero(np.diff(y) <= 0)[0]          # keep the monotone part only
-        n = falls[0] + 1 if len(falls) else len(x)
-        return np.where(dn < 0, dn, np.interp(dn, y[:n], x[:n]))
-
-    def vignetting_map(self) -> np.ndarray:
-        """Relative flat-field response (H, W), 1 at the optical centre."""
-        return vignetting_model(self.shape_hw, self.vignetting_centre_rc, self.vignetting_k)
-
-    def hdr(self, frames: np.ndarray, exposures_s) -> np.ndarray:
-        """Linear, flat-fielded radiance (H, W, C) in counts/s of a bracket (E, H, W, C); NaN unusable."""
-        image = merge_hdr(frames, exposures_s, float(np.mean(self.black_level)), self.usable_max_dn,
-                          response=self.inverse_lut())
-        return image / self.vignetting_map()[..., None]
-
-    def to_json(self) -> dict:
-        return {"black_level": self.black_level.tolist(), "response_b": self.response_b.tolist(),
-                "usable_max_dn": self.usable_max_dn, "vignetting_k": list(self.vignetting_k),
-                "vignetting_centre_rc": list(self.vignetting_centre_rc), "shape_hw": list(self.shape_hw),
-                "linearity_error": self.linearity_error, "response_residual": self.response_residual,
-                "vignetting_residual": self.vignetting_residual, "bit_depth": self.bit_depth}
-
-    @classmethod
-    def from_json(cls, d: dict) -> "CameraRadiometry":
-        return cls(np.asarray(d["black_level"], float), np.asarray(d["response_b"], float),
-                   float(d["usable_max_dn"]), tuple(d["vignetting_k"]), tuple(d["vignetting_centre_rc"]),
-                   tuple(d["shape_hw"]), d.get("linearity_error", 0.0), d.get("response_residual", 0.0),
-                   d.get("vignetting_residual", 0.0), int(d.get("bit_depth", 12)))
-
-
-def vignetting_model(shape_hw, centre_rc, k) -> np.ndarray:
-    """1 + k1 r^2 + k2 r^4 (H, W); r to ``centre_rc`` over the half-diagonal."""
-    h, w = shape_hw
-    rows, cols = np.mgrid[0:h, 0:w].astype(float)
-    r2 = ((rows - centre_rc[0]) ** 2 + (cols - centre_rc[1]) ** 2) / (0.25 * (h * h + w * w))
-    return 1.0 + k[0] * r2 + k[1] * r2 * r2
 
 
 def black_level(dark_frames: np.ndarray) -> np.ndarray:

@@ -1,4 +1,9 @@
-"""The files one daily run writes: cameras.json (geometry, levels, radiometry, colour), qc.json, fiber.json.
+"""The files one daily run writes: cameras.json (geometry, levels, radiometry, colour), radiometry.json,
+qc.json, fiber.json.
+
+``radiometry.json`` (:mod:`skin_model.radiometry.calibration_file`, schema
+``facedome.radiometry/1``) is what processing applies before Eq. 8: every
+camera's black level, response, usable maximum, flat field and colour matrix.
 
 ``cameras.json`` keeps the keys processing reads (``name, width, height, K,
 R, t_mm, black_level, saturation, trigger_line``) and adds, per camera,
@@ -19,6 +24,7 @@ from dome_calibration.fiber import read_fiber_json
 from dome_calibration.geometry import CameraGeometry
 from dome_calibration.radiometry import CameraRadiometry
 from skin_model.io.calibration import LightCalibration
+from skin_model.radiometry import RADIOMETRY_FILE, RadiometrySet
 
 
 def inherit(state: dict, folder: Path, run: set) -> list[str]:
@@ -75,7 +81,9 @@ def calibration_documents(state: dict, results: list) -> tuple:
           "led_residual_rms": {str(l): f.residual_rms for l, f in report.fits.items()} if report else {},
           "rig": design.meta,
           "radiometry_qc": {c: q["response_curve"] for c, q in state.get("radiometry_qc", {}).items()}}
-    extra = {}
+    # the file processing reads before Eq. 8 (schema skin_model.radiometry.RADIOMETRY_SCHEMA)
+    extra = {RADIOMETRY_FILE: RadiometrySet(dict(state["radiometry"]), dict(state.get("colour", {})),
+                                            design.reference_camera, "dome calibrate daily").to_json()}
     if "fiber" in state:
         extra["fiber.json"] = state["fiber"].to_json()
         if getattr(state["fiber"], "sensor", None):

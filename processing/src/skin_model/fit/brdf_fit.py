@@ -32,6 +32,36 @@ from . import kernels
 from .result import BrdfFit, FitStatus
 
 MODELS = {"torrance_sparrow": kernels.MODEL_TS, "blinn_phong": kernels.MODEL_BP}
+_Z = np.array([0.0, 0.0, 1.0])
+
+
+def to_sample_frames(n, wi, wo):
+    """Per-sample normals (V, K, 3) as one normal per lumitexel, for kernels that take (V, 3).
+
+    Eqs. 11-14 depend on the directions only through their cosines with the
+    normal and with each other, which a rotation keeps.  Each sample's
+    ``wi`` and ``wo`` are rotated by the smallest rotation taking its own
+    normal onto +z (Rodrigues), and +z is every lumitexel's normal: the
+    kernels then evaluate exactly the per-sample geometry.  A sample whose
+    normal is NaN, or faces -z within 1e-9, keeps NaN directions (missing).
+
+    Returns
+    -------
+    n : ndarray of shape (V, 3), all +z
+    wi, wo : ndarray of shape (V, K, 3)
+    """
+    n = np.asarray(n, dtype=np.float64)
+    wi = np.asarray(wi, dtype=np.float64)
+    wo = np.asarray(wo, dtype=np.float64)
+    c = n[..., 2:3]
+    k = np.stack([n[..., 1], -n[..., 0], np.zeros_like(n[..., 0])], axis=-1)   # n x z
+    ok = np.isfinite(c) & (c > -1.0 + 1e-9)
+    inv = np.where(ok, 1.0 / np.where(ok, 1.0 + c, 1.0), np.nan)
+
+    def rot(x):   # R x = c x + k x x + k (k . x) / (1 + c): rotation of n onto z
+        return c * x + np.cross(k, x) + k * np.sum(k * x, axis=-1, keepdims=True) * inv
+
+    return np.broadcast_to(_Z, (n.shape[0], 3)), rot(wi), rot(wo)
 DEFAULT_BOUNDS = {"torrance_sparrow": (0.01, 2.0), "blinn_phong": (1.0, 1.0e4)}
 
 
@@ -61,8 +91,9 @@ def fit_brdf(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SK
 
     Parameters
     ----------
-    n : array_like of shape (V, 3)
-        Unit normal of each lumitexel (the paper uses micro-normals here).
+    n : array_like of shape (V, 3) or (V, K, 3)
+        Unit normal of each lumitexel, or of each sample (the paper fits with
+        the per-view micro-normals, Sec. 5.3; see :func:`to_sample_frames`).
     wi, wo : array_like of shape (V, K, 3)
         Unit incident (light) and outgoing (camera) direction of each sample.
     fs : array_like of shape (V, K)
@@ -98,6 +129,9 @@ def fit_brdf(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SK
         Arrays of shape (V,): ``rho_s``, ``m`` or ``exponent``, ``rms`` (Eq. 14
         at the optimum), ``status`` (:class:`FitStatus`), ``n_samples``.
     """
+    if np.ndim(n) == 3:
+        n, wi, wo = to_sample_frames(n, wi, wo)
+        fs = np.where(np.isfinite(wi[..., 0]) & np.isfinite(wo[..., 0]), fs, np.nan)
     n, wi, wo, fs, code, x_lo, x_hi, cos_max = _inputs(n, wi, wo, fs, model, bounds, max_angle_deg)
     if n_grid < 3:
         raise ValueError(f"n_grid must be at least 3, got {n_grid}")

@@ -41,7 +41,7 @@ class Lumitexels:
 
 def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                    lights: LightCalibration, mesh: Mesh, normals: np.ndarray, leds: list,
-                   cam_names: list, unusable: dict, progress=None):
+                   cam_names: list, unusable: dict, progress=None, radiance=None):
     """Yield ``(camera index, fr (V, L, C), wo (V, 3))`` for every camera, one at a time.
 
     Each (camera, LED) HDR image is merged once and sampled at every vertex;
@@ -67,7 +67,9 @@ def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: 
         black, sat = levels[c]
         for li, l in enumerate(leds):
             frames, exposures_s = session.exposure_stack(c, l)
-            hdr = merge_hdr(frames, exposures_s, black, sat)
+            # raw counts to linear radiance (skin_model.radiometry) before Eq. 8, when calibrated
+            hdr = (merge_hdr(frames, exposures_s, black, sat) if radiance is None
+                   else radiance.radiance(c, frames, exposures_s))
             unusable[(c, l)] = float(np.mean(np.isnan(hdr[..., 0])))
             L_cam = bilinear_sample(hdr, uv) / gain
             E, _, cos_i = lights.irradiance(l, verts, normals)
@@ -93,8 +95,12 @@ def _selection(session: Session, cameras: dict, lights: LightCalibration):
 
 def build_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                      lights: LightCalibration, mesh: Mesh, normals: np.ndarray | None = None,
-                     progress=None) -> Lumitexels:
+                     progress=None, radiance=None) -> Lumitexels:
     """Gather every vertex's BRDF samples in memory. ``levels[camera] = (black_level, saturation)``.
+
+    ``radiance`` (a :class:`skin_model.radiometry.RadianceModel`, whose ``lights``
+    must be the ones passed) turns raw brackets into radiance; ``None`` merges
+    them as from a linear sensor.
 
     For faces of paper size use :func:`write_lumitexels`, which streams them to a
     chunked store instead.
@@ -108,7 +114,7 @@ def build_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
     wo = np.full((V, len(cam_names), 3), np.nan)
     unusable: dict = {}
     for ci, fr_c, wo_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                         cam_names, unusable, progress):
+                                         cam_names, unusable, progress, radiance):
         fr[:, ci], wo[:, ci] = fr_c, wo_c
     missing = ~np.all(np.isfinite(fr), axis=-1)
     K = len(slots)
@@ -119,8 +125,10 @@ def build_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
 
 def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                      lights: LightCalibration, mesh: Mesh, store_path, normals: np.ndarray | None = None,
-                     chunk_vertices: int = 4096, progress=None):
+                     chunk_vertices: int = 4096, progress=None, radiance=None):
     """Gather every vertex's BRDF samples into a new chunked store, one camera at a time.
+
+    ``radiance`` as in :func:`build_lumitexels`.
 
     Returns
     -------
@@ -135,7 +143,7 @@ def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
     store.write_lights(_light_directions(lights, mesh.vertices, leds))
     unusable: dict = {}
     for ci, fr_c, wo_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                         cam_names, unusable, progress):
+                                         cam_names, unusable, progress, radiance):
         store.write_camera(ci, fr_c, wo_c)
     store.set_hdr_unusable(unusable)
     return store

@@ -33,6 +33,7 @@ from skin_model.io.session import Session
 from skin_model.model.assemble import write_face_model_package
 from skin_model.pipeline.process import process_session
 from skin_model.pipeline.subsurface import subsurface_stage
+from skin_model.radiometry import RADIOMETRY_FILE, CameraRadiometry, RadiometrySet
 from dome_sim.demo.report import write_report
 from dome_sim.rigs import provide
 from dome_sim.sensor_head.reference import SimReferenceHead
@@ -118,10 +119,15 @@ def _calibrate(handle, rig, store: Path, settings: DemoSettings, prog: Progress)
     lights, report = fit_lights(hdr, cams, positions, PlanarTarget(), reference_camera=rig.cameras[0].name)
     # the fiber head on its references: cap (darks), flat, two phantoms of certified optics
     fiber_cal, _ = calibrate_head(SimReferenceHead(handle.fiber_sim))
+    # the demo's simulated cameras are ideal linear sensors: their radiometry is declared, not fitted
+    radiometry = RadiometrySet({c.name: CameraRadiometry.linear(c.black_level, c.saturation, (c.height, c.width),
+                                                                c.bit_depth) for c in rig.cameras},
+                               {}, rig.cameras[0].name, "declared: the demo's cameras are linear sensors")
     folder = write_calibration(store, lights, cams_doc,
                                {"led_residual_rms": report.residual_rms, "flagged": report.flagged,
                                 "source_session": str(path), "fiber": fiber_cal.to_json()},
-                               extra={"fiber-sensor.json": fiber_cal.sensor_json()})
+                               extra={"fiber-sensor.json": fiber_cal.sensor_json(),
+                                      RADIOMETRY_FILE: radiometry.to_json()})
     worst = max(report.residual_rms.values())
     print(f"      {len(lights.intensity)} LEDs fitted, worst cross-camera residual {worst:.2%}; "
           f"{len(report.flagged)} flagged", flush=True)

@@ -1,0 +1,101 @@
+"""The calibration set in force for a session: opened, and checked against what the session captured.
+
+A session names its calibration folder in ``session.json``.  Processing reads
+``cameras.json`` (geometry, levels), ``lights.json`` (LED positions and
+radiance, camera gains) and ``radiometry.json`` (raw counts to radiance,
+:mod:`skin_model.radiometry`), and refuses a set that does not cover the
+session: every camera of the session must be calibrated (geometry,
+radiometry, a gain), every LED must have a position and radiance, and every
+camera's frames must be the size it was calibrated at.  A set of another rig
+processed without this check gave an albedo of 0.046 against a truth of 0.62
+and no warning (issue 11).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+
+from skin_model.errors import CalibrationError
+from skin_model.geometry.camera import PinholeCamera
+from skin_model.io.calibration import LightCalibration, read_camera_levels, read_cameras
+from skin_model.io.session import Session
+from skin_model.radiometry import RadianceModel, read_radiometry
+
+
+@dataclass
+class CalibrationInForce:
+    """What processing uses of a calibration set; ``lights`` are in the radiometry's common space."""
+
+    folder: Path
+    cameras: dict[str, PinholeCamera]
+    levels: dict[str, tuple[float, float]]
+    lights: LightCalibration
+    radiance: RadianceModel
+
+
+def open_calibration(folder) -> CalibrationInForce:
+    """Read a set's cameras, lights and radiometry; :class:`CalibrationError` names what is missing."""
+    folder = Path(folder)
+    for name in ("cameras.json", "lights.json"):
+        if not (folder / name).exists():
+            raise CalibrationError(f"the calibration set {folder} has no {name}; nothing was processed. "
+                                   "Run `dome calibrate daily` and process again with the new set")
+    model = RadianceModel(read_radiometry(folder), LightCalibration.read(folder / "lights.json"))
+    cameras = read_cameras(folder / "cameras.json")
+    levels = {c: model.levels(c) if c in model.radiometry.cameras else lv
+              for c, lv in read_camera_levels(folder / "cameras.json").items()}
+    return CalibrationInForce(folder, cameras, levels, model.lights, model)
+
+
+def _frame_hw(session: Session, camera: str) -> tuple[int, int]:
+    return tuple(int(x) for x in session.frames(camera).shape[1:3])
+
+
+def check_covers_session(calib: CalibrationInForce, session: Session) -> None:
+    """Stop unless ``calib`` covers every camera, LED and frame size of ``session``.
+
+    Raises
+    ------
+    CalibrationError
+        Saying which cameras, LEDs or sizes differ, that nothing was
+        processed, and what to do.
+    """
+    problems = []
+    cams = session.cameras
+    no_geometry = [c for c in cams if c not in calib.cameras]
+    no_radiometry = [c for c in cams if c in calib.cameras and c not in calib.radiance.radiometry.cameras]
+    no_gain = [c for c in cams if c in calib.cameras and c not in calib.lights.camera_gain]
+    leds = [l for l in session.leds if l not in calib.lights.positions_mm]
+    if no_geometry:
+        problems.append(f"cameras {_few(no_geometry)} of the session are not in its cameras.json "
+                        f"(which has {_few(sorted(calib.cameras))})")
+    if no_radiometry:
+        problems.append(f"cameras {_few(no_radiometry)} have no radiometry")
+    if no_gain:
+        problems.append(f"cameras {_few(no_gain)} have no gain in lights.json")
+    if leds:
+        problems.append(f"{len(leds)} of the session's {len(session.leds)} LEDs (channels {_few(leds)}) are not "
+                        f"in its lights.json (which has {len(calib.lights.positions_mm)} LEDs)")
+    for c in cams:
+        if c not in calib.cameras:
+            continue
+        hw = _frame_hw(session, c)
+        cal = (calib.cameras[c].height, calib.cameras[c].width)
+        radio = calib.radiance.radiometry.cameras.get(c)
+        if hw != cal:
+            problems.append(f"camera {c}'s frames are {hw[1]} x {hw[0]} px, calibrated at {cal[1]} x {cal[0]} px")
+        elif radio is not None and tuple(radio.shape_hw) != hw:
+            problems.append(f"camera {c}'s frames are {hw[1]} x {hw[0]} px, its radiometry is of "
+                            f"{radio.shape_hw[1]} x {radio.shape_hw[0]} px")
+    if problems:
+        raise CalibrationError(
+            f"the calibration set {calib.folder.name} does not match the session: " + "; ".join(problems)
+            + ". Nothing was processed and the session is unchanged. Process it with the set calibrated on "
+              "the rig and frame size that captured it (run `dome calibrate daily` on that rig), or record "
+              "the right set in the session's calibration entry")
+
+
+def _few(items: list, n: int = 6) -> str:
+    items = [str(x) for x in items]
+    return ", ".join(items[:n]) + (f" and {len(items) - n} more" if len(items) > n else "")

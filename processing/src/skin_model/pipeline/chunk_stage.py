@@ -1,0 +1,42 @@
+"""Stage 3 of ``dome process``: everything one lumitexel needs alone, mapped over the store's chunks.
+
+Per vertex chunk, in process or on a Dask cluster
+(:mod:`skin_model.pipeline.scaleout`): albedo (Eq. 9), specular residual
+(Eq. 10), Torrance-Sparrow and Blinn-Phong fits (Eq. 14), photometric
+stereo per camera, per-view micro-normals
+(:func:`skin_model.pipeline.stages.vertex_chunk_stage`).  This module sets
+the face-wide settings the chunks share.
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+
+from skin_model.pipeline import stages
+from skin_model.pipeline.scaleout import map_chunks
+
+MIN_SAMPLES = stages.DEFAULTS["min_samples"]
+# Eq. 9's stable minimum discards the k smallest ratios.  k is a fraction of the
+# lumitexel size, not a constant: discarding 5 of 30 samples (the demo dome) would
+# pick a ratio that already carries specular light, while 1% of ~900 samples
+# (the paper's dome) still rejects the few outliers a lumitexel has.
+ALBEDO_DISCARD_FRACTION = stages.DEFAULTS["albedo_discard_fraction"]
+
+
+def chunk_settings(counts: np.ndarray, max_uniform_lumitexels: int) -> dict:
+    """The settings every chunk shares: Eq. 9's ``k_discard`` and the uniform fits' ``uniform_stride``."""
+    ok = counts >= MIN_SAMPLES
+    k_discard = max(1, int(ALBEDO_DISCARD_FRACTION * np.median(counts[ok]))) if ok.any() else 1
+    return {"k_discard": k_discard, "uniform_stride": max(1, math.ceil(len(counts) / max_uniform_lumitexels))}
+
+
+def chunk_stage(store, max_uniform_lumitexels: int, scheduler: str | None, progress=print) -> tuple[dict, dict]:
+    """The merged per-chunk results and the settings they were computed with."""
+    counts = store.samples()
+    settings = chunk_settings(counts, max_uniform_lumitexels)
+    r = map_chunks(store, settings, scheduler=scheduler)
+    progress(f"  albedo: {int(r['usable'].sum())} of {len(counts)} vertices have >= {MIN_SAMPLES} samples; "
+             f"{len(store.ranges())} chunks {r['scheduler']}")
+    return r, settings

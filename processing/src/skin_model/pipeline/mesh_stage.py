@@ -1,0 +1,75 @@
+"""Stage 1 of ``dome process``: the scan as the mesh every later stage samples.
+
+Read (OBJ/PLY), clean by rules (:func:`skin_model.geometry.clean.clean_mesh`:
+non-manifold edges, degenerate faces, small pieces), refuse holes larger than
+the scan may have, and Loop-subdivide to the target size (Weyrich 2006,
+Sec. 5: "We clean the output mesh ... and subdivide it to 700k-900k
+vertices").
+
+Holes.  Every boundary loop but the longest (the scan's outer border) is a
+hole.  A hole is never filled: no surface is invented where the scanner saw
+none.  A small one (where the projector's light grazes, a few mm) costs the
+lumitexels of a few vertices and its texels are filled from their
+neighbours by the maps' push-pull; a larger one is a scan to repeat.  The
+limit is a hole whose boundary spans more than :data:`MAX_HOLE_MM` across
+(perimeter / pi): the simulated scanner's grazing-light hole is 6 mm across,
+and a 20 mm hole (a cheek patch of ~300 mm^2, 1.5 % of a face) is already
+a region the per-region statistics would miss.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from scipy.sparse import coo_matrix
+from scipy.sparse.csgraph import connected_components
+
+from skin_model.errors import MeshError
+from skin_model.geometry.clean import clean_mesh, edge_topology
+from skin_model.geometry.mesh import Mesh
+from skin_model.geometry.ply import read_mesh
+from skin_model.geometry.subdivide import subdivide_to
+
+MAX_HOLE_MM = 20.0
+
+
+def hole_spans_mm(mesh: Mesh) -> list[float]:
+    """Span (perimeter / pi, mm) of every boundary loop but the longest, largest first."""
+    edges, _, count = edge_topology(mesh.faces, len(mesh.vertices))
+    b = edges[count == 1]
+    if len(b) == 0:
+        return []
+    n = len(mesh.vertices)
+    g = coo_matrix((np.ones(len(b)), (b[:, 0], b[:, 1])), shape=(n, n))
+    _, lab = connected_components(g, directed=False)
+    length = np.linalg.norm(mesh.vertices[b[:, 0]] - mesh.vertices[b[:, 1]], axis=1)
+    perimeter = np.bincount(lab[b[:, 0]], weights=length)
+    loops = np.sort(perimeter[perimeter > 0])[::-1]
+    return (loops[1:] / np.pi).tolist()
+
+
+def mesh_stage(scan_path, target_vertices: int | None = None, progress=print,
+               max_hole_mm: float = MAX_HOLE_MM) -> tuple[Mesh, dict, float]:
+    """The cleaned (and subdivided) mesh, the clean-up report as a dict, and the stage's seconds.
+
+    Raises
+    ------
+    MeshError
+        For a mesh that cannot be read or cleaned, or that has a hole wider
+        than ``max_hole_mm``.
+    """
+    t = time.perf_counter()
+    mesh, report = clean_mesh(read_mesh(scan_path))
+    spans = hole_spans_mm(mesh)
+    wide = [s for s in spans if s > max_hole_mm]
+    if wide:
+        raise MeshError(f"the scan {scan_path} has {len(wide)} hole(s) wider than {max_hole_mm:g} mm "
+                        f"(the widest {wide[0]:.0f} mm across; {len(spans)} holes in all): the face there was "
+                        f"not scanned, and its reflectance cannot be measured. Nothing was processed; the "
+                        f"session is unchanged. Rescan the subject (check that no hair or shadow covers the "
+                        f"face), or fill the hole in a mesh editor and record the repaired scan")
+    if target_vertices:
+        mesh = subdivide_to(mesh, int(target_vertices), progress=lambda s: progress("  " + s))
+    progress(f"  mesh: {report}" + (f"; {len(spans)} small hole(s) up to {max(spans):.1f} mm kept" if spans else ""))
+    return mesh, {**report.as_dict(), "hole_spans_mm": spans}, time.perf_counter() - t
