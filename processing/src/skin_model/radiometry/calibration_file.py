@@ -59,7 +59,7 @@ class RadiometrySet:
             cams[name] = CameraRadiometry.from_json(entry, f"{where}: camera {name}")
             if entry.get("colour_matrix") is not None:
                 m = np.asarray(entry["colour_matrix"], float)
-                if m.shape != (3, 3) or not np.all(np.isfinite(m)) or abs(np.linalg.det(m)) < 1e-12:
+                if m.shape != (3, 3) or not np.all(np.isfinite(m)) or not np.linalg.cond(m) < 1e6:
                     raise CalibrationError(f"{where}: camera {name}'s colour matrix is not an invertible 3x3; "
                                            "run `dome calibrate cameras` to measure it again")
                 mats[name] = m
