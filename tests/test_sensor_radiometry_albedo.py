@@ -48,6 +48,7 @@ WORK_LIGHT = np.array([1.0, 0.95, 0.85])
 def _fit_radiometry(rig, rng):
     """Each camera's radiometry and colour matrix, fitted from frames of its own sensor model."""
     radios, mats = {}, {}
+    chart_level = 2.0 * 2000.0 / (rig.cameras[0].gain * 0.02)          # one chart, the same light for all
     for spec in rig.cameras:
         sensor = SensorModel.from_camera(spec, seed=rig.seed, **RICH)     # the dome's camera, same seed
         level = 2000.0 / (sensor.gain * 0.02)                            # mid-range at 20 ms
@@ -57,7 +58,7 @@ def _fit_radiometry(rig, rng):
         radio, _ = calibrate_camera_radiometry(dark, bracket, BRACKET_S, flat, 12e-3, sensor.bit_depth)
         rgb = []
         for rho in CHART_REFLECTANCE:                                    # each patch filling the frame
-            frames = flat_field_bracket(sensor, tuple(level * 2.0 * rho * WORK_LIGHT), [10e-3, 40e-3], rng)
+            frames = flat_field_bracket(sensor, tuple(chart_level * rho * WORK_LIGHT), [10e-3, 40e-3], rng)
             rgb.append(np.nanmean(radio.hdr(frames, [10e-3, 40e-3]).reshape(-1, 3), axis=0))
         mats[spec.name], _ = fit_colour_matrix(np.array(rgb), np.ones(len(rgb), bool))
         radios[spec.name] = radio
@@ -114,6 +115,5 @@ def test_a_calibrated_rich_sensor_gives_the_ideal_sensors_albedo(tmp_path):
     # differs is the sensor, its fitted radiometry (response residual < 0.1 %, vignetting fit with
     # 0.4 % PRNU left per pixel, colour matrix from 24 noisy patches) and independent shot noise,
     # which the median over ~1000 vertices averages to < 0.1 %.
-    print("albedo ideal", a_ideal, "rich", a_rich, "truth", truth)
     np.testing.assert_allclose(a_rich, a_ideal, rtol=0.01)
     assert np.all(np.abs(a_ideal / truth - 1) < 0.05)                  # and both are the sphere's albedo
