@@ -12,8 +12,9 @@ none.  A small one (where the projector's light grazes, a few mm) costs the
 lumitexels of a few vertices and its texels are filled from their
 neighbours by the maps' push-pull; a larger one is a scan to repeat.  The
 limit is a hole whose boundary spans more than :data:`MAX_HOLE_MM` across
-(perimeter / pi): the simulated scanner's grazing-light hole is 6 mm across,
-and a 20 mm hole (a cheek patch of ~300 mm^2, 1.5 % of a face) is already
+(perimeter / pi): the simulated scanner's grazing-light hole (faces within
+3 mm of a point) spans 12.4 mm by its jagged boundary, the faces the clean-up
+drops leave triangle-sized loops of ~3 mm, and a 20 mm hole (a cheek patch of ~300 mm^2, 1.5 % of a face) is already
 a region the per-region statistics would miss.
 """
 
