@@ -52,6 +52,12 @@ def test_a_calibration_of_another_rig_is_refused_with_what_differs(tmp_path):
     assert "Nothing was processed" in text and "dome calibrate daily" in text
 
 
+def test_a_few_leds_the_calibration_could_not_fit_are_left_out_with_a_warning(tmp_path):
+    calib = open_calibration(_calibration(tmp_path / "cal", ["cam00"], [l for l in range(24) if l not in (1, 3)]))
+    [warning] = check_covers_session(calib, _session(tmp_path / "ses", ["cam00"], list(range(24))))
+    assert "LEDs 1, 3 have no radiance" in warning and "2 of 24 images are left out" in warning
+
+
 def test_a_frame_size_other_than_calibrated_is_refused(tmp_path):
     calib = open_calibration(_calibration(tmp_path / "cal", ["cam00"], range(3)))
     session = _session(tmp_path / "ses", ["cam00"], [0, 1, 2], hw=(48, 64))

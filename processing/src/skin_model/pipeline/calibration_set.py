@@ -5,8 +5,12 @@ A session names its calibration folder in ``session.json``.  Processing reads
 radiance, camera gains) and ``radiometry.json`` (raw counts to radiance,
 :mod:`skin_model.radiometry`), and refuses a set that does not cover the
 session: every camera of the session must be calibrated (geometry,
-radiometry, a gain), every LED must have a position and radiance, and every
-camera's frames must be the size it was calibrated at.  A set of another rig
+radiometry, a gain), and every camera's frames must be the size it was
+calibrated at.  LEDs: the daily routine leaves out of ``lights.json`` an LED
+it could not fit (too few cameras saw it on the target, or it was dark); the
+session's samples of such LEDs are left out with a warning, as long as they
+are at most :data:`MAX_UNCALIBRATED_LED_FRACTION` of the session's LEDs.  More
+missing LEDs is a set of another rig, and stops processing.  A set of another rig
 processed without this check gave an albedo of 0.046 against a truth of 0.62
 and no warning (issue 11).
 """
@@ -21,6 +25,10 @@ from skin_model.geometry.camera import PinholeCamera
 from skin_model.io.calibration import LightCalibration, read_camera_levels, read_cameras
 from skin_model.io.session import Session
 from skin_model.radiometry import RadianceModel, read_radiometry
+
+
+# the demo's 24-LED dome loses 2 LEDs that too few of its 3 cameras see on the target (8 %)
+MAX_UNCALIBRATED_LED_FRACTION = 0.1
 
 
 @dataclass
@@ -52,8 +60,14 @@ def _frame_hw(session: Session, camera: str) -> tuple[int, int]:
     return tuple(int(x) for x in session.frames(camera).shape[1:3])
 
 
-def check_covers_session(calib: CalibrationInForce, session: Session) -> None:
+def check_covers_session(calib: CalibrationInForce, session: Session) -> list[str]:
     """Stop unless ``calib`` covers every camera, LED and frame size of ``session``.
+
+    Returns
+    -------
+    list of str
+        Warnings: LEDs of the session left out because the set has none of
+        their radiance (at most :data:`MAX_UNCALIBRATED_LED_FRACTION`).
 
     Raises
     ------
@@ -74,7 +88,11 @@ def check_covers_session(calib: CalibrationInForce, session: Session) -> None:
         problems.append(f"cameras {_few(no_radiometry)} have no radiometry")
     if no_gain:
         problems.append(f"cameras {_few(no_gain)} have no gain in lights.json")
-    if leds:
+    warnings = []
+    if leds and len(leds) <= MAX_UNCALIBRATED_LED_FRACTION * len(session.leds):
+        warnings.append(f"LEDs {_few(leds)} have no radiance in {calib.folder.name}'s lights.json (the calibration "
+                        f"could not fit them); their {len(leds)} of {len(session.leds)} images are left out")
+    elif leds:
         problems.append(f"{len(leds)} of the session's {len(session.leds)} LEDs (channels {_few(leds)}) are not "
                         f"in its lights.json (which has {len(calib.lights.positions_mm)} LEDs)")
     for c in cams:
@@ -94,6 +112,7 @@ def check_covers_session(calib: CalibrationInForce, session: Session) -> None:
             + ". Nothing was processed and the session is unchanged. Process it with the set calibrated on "
               "the rig and frame size that captured it (run `dome calibrate daily` on that rig), or record "
               "the right set in the session's calibration entry")
+    return warnings
 
 
 def _few(items: list, n: int = 6) -> str:

@@ -38,7 +38,7 @@ def open_session(session_path) -> tuple[Session, Path, Path]:
 
 def lumitexel_stage(session: Session, calib_folder, mesh, partial: Path, chunk_vertices: int,
                     progress=print):
-    """The lumitexel store in ``partial`` (created here) and the stage's seconds.
+    """The lumitexel store in ``partial`` (created here), the stage's seconds and its warnings.
 
     Raises
     ------
@@ -48,10 +48,12 @@ def lumitexel_stage(session: Session, calib_folder, mesh, partial: Path, chunk_v
     """
     t = time.perf_counter()
     calib = open_calibration(calib_folder)
-    check_covers_session(calib, session)
+    warnings = check_covers_session(calib, session)
+    for w in warnings:
+        progress(f"  warning: {w}")
     progress(f"  lumitexels: {len(mesh.vertices)} vertices x {len(session.cameras)} cameras x "
              f"{len(session.leds)} LEDs; radiometry of {calib.folder.name}")
     partial.mkdir(parents=True)
     store = write_lumitexels(session, calib.cameras, calib.levels, calib.lights, mesh,
                              partial / "lumitexels.zarr", chunk_vertices=chunk_vertices, radiance=calib.radiance)
-    return store, time.perf_counter() - t
+    return store, time.perf_counter() - t, warnings

@@ -98,8 +98,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     mesh, clean_report, timings["mesh_s"] = mesh_stage(scan, target_vertices, progress)               # 1
     V = len(mesh.vertices)
     labels, names = _labels(regions, region_names, V)
-    store, timings["lumitexels_s"] = lumitexel_stage(session, calib_folder, mesh, partial, chunk_vertices,
-                                                     progress)                                      # 2
+    store, timings["lumitexels_s"], warnings = lumitexel_stage(session, calib_folder, mesh, partial,
+                                                               chunk_vertices, progress)            # 2
     r, settings = chunk_stage(store, max_uniform_lumitexels, scheduler, progress)                  # 3
     for key in ("albedo_s", "brdf_s", "normals_s", "read_s"):
         timings[key] = r["timings"][key]
@@ -114,6 +114,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
         timings["maps_s"] = maps["seconds"]
     report = output_stage.stage_report(face, store.hdr_unusable(), maps)
     report["mesh"] = clean_report
+    report["calibration_warnings"] = warnings
     output_stage.write_vertex_params(partial, mesh, face, labels, store.cameras)
     summary = output_stage.summary_document(face, report, session.manifest.get("uid"), PIPELINE, V, len(store.ranges()),
                                {**timings, "total_s": time.perf_counter() - t_start}, str(folder))
