@@ -205,6 +205,7 @@ def main() -> dict:
     }
     if not args.keep:
         shutil.rmtree(store_path)
+        shutil.rmtree(args.out / "pass_normals.zarr", ignore_errors=True)
     print(json.dumps(result))
     return result
 
