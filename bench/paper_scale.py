@@ -49,14 +49,17 @@ from skin_model.fit.fill import fill_from_neighbours
 from skin_model.geometry.clean import clean_mesh
 from skin_model.geometry.mesh import Mesh
 from skin_model.geometry.subdivide import subdivide_to
+from skin_model.fit import FitStatus
 from skin_model.maps.face_maps import write_face_maps
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.face_stage import SPECULAR_NORMALS, specular_pass
 from skin_model.pipeline.process import _normals, select_models, uniform_fit
 from skin_model.pipeline.scaleout import map_chunks
 
 COS_80 = float(np.cos(np.radians(80.0)))
 # everything after the lumitexel store is written: what `dome process` costs on a captured face
-PROCESS_STAGES = ("chunk_stages_s", "uniform_and_selection_s", "normals_fill_positions_s", "maps_s")
+PROCESS_STAGES = ("chunk_stages_s", "normals_s", "specular_pass_s", "uniform_and_selection_s", "fill_s",
+                  "maps_s")
 
 
 def cpu_s() -> float:
@@ -142,6 +145,8 @@ def main() -> dict:
                     help="progress to stderr; stdout is only the result's JSON line")
     ap.add_argument("--normal-noise-deg", type=float, default=1.5,
                     help="per-axis tilt of the true normals from the mesh's (micro-geometry), degrees")
+    ap.add_argument("--specular-normals", choices=SPECULAR_NORMALS, default="diffuse",
+                    help="normals of the specular pass after the corrected normals ('mesh': no pass)")
     args = ap.parse_args()
     out = sys.stderr if args.json else sys.stdout
 
@@ -173,8 +178,9 @@ def main() -> dict:
              "albedo": np.array([0.62, 0.45, 0.36]) * rng.uniform(0.9, 1.1, (V, 1))}
     args.out.mkdir(parents=True, exist_ok=True)
     store_path = args.out / "lumitexels.zarr"
-    if store_path.exists():
-        shutil.rmtree(store_path)
+    for old in (store_path, args.out / "pass_normals.zarr"):
+        if old.exists():
+            shutil.rmtree(old)
     t = time.perf_counter()
     store = LumitexelStore.create(store_path, mesh.vertices, n_mesh, [c.name for c in rig.cameras],
                                   [l.channel for l in rig.leds], cams, leds, chunk_vertices=args.chunk_vertices)
@@ -187,7 +193,8 @@ def main() -> dict:
 
     t, cpu0 = time.perf_counter(), cpu_s()
     k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
-    r = map_chunks(store, {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)},
+    settings = {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)}
+    r = map_chunks(store, settings,
                    progress=lambda d, n: say(f"  chunk {d}/{n}") if d % 50 == 0 or d == n else None)
     times["chunk_stages_s"] = time.perf_counter() - t
     times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
@@ -199,15 +206,21 @@ def main() -> dict:
         say(f"dask: {args.dask_workers} workers {dask_report['wall_s']:.1f} s against in-process "
             f"{times['chunk_stages_s']:.1f} s; identical arrays: {dask_report['identical']}")
     t = time.perf_counter()
+    nrm = _normals(mesh, r, refine=True)
+    times["normals_s"] = time.perf_counter() - t
+    t = time.perf_counter()
+    first = r
+    r = specular_pass(store, args.out, r, nrm, settings, args.specular_normals)   # as face_stage: before
+    times["specular_pass_s"] = time.perf_counter() - t                          # the uniform fit and choice
+    t = time.perf_counter()
     uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool))
     choices = select_models(r, labels, REGION_NAMES)
     times["uniform_and_selection_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    nrm = _normals(mesh, r, refine=True)
-    ok = (r["ts_status"] == 0) & (r["ts_rho_s"] <= 9.8)
+    ok = (r["ts_status"] == FitStatus.FITTED) & (r["ts_rho_s"] <= 9.8)
     rho_f, _ = fill_from_neighbours(nrm["avg"], r["ts_rho_s"], ok)
     m_f, _ = fill_from_neighbours(nrm["avg"], r["ts_shape"], ok, log=True)
-    times["normals_fill_positions_s"] = time.perf_counter() - t
+    times["fill_s"] = time.perf_counter() - t
     t = time.perf_counter()
     groups = {"albedo": {f"albedo.{c}": r["albedo"][:, k] for k, c in enumerate("RGB")},
               "specular": {"ts.rho_s": rho_f, "ts.m": m_f},
@@ -219,6 +232,7 @@ def main() -> dict:
     def rel(est, tru, mask):
         return float(np.nanmedian(np.abs(est[mask] / tru[mask] - 1)))
 
+    first_ok = (first["ts_status"] == FitStatus.FITTED) & (first["ts_rho_s"] <= 9.8)
     ang = np.degrees(np.arccos(np.clip(np.sum(nrm["corrected"] * truth["normals"], 1), -1, 1)))
     result = {
         "vertices": V, "leds": len(leds), "cameras": len(cams),
@@ -235,6 +249,11 @@ def main() -> dict:
             "m": rel(r["ts_shape"], truth["m"], ok),
             "normal_deg": float(np.nanmedian(ang)),
         },
+        "specular_normals": args.specular_normals,
+        "errors_vs_truth_first_pass": {
+            "albedo_median_rel": rel(first["albedo"], truth["albedo"], first["usable"]),
+            "rho_s_median_rel": rel(first["ts_rho_s"], truth["rho_s"], first_ok),
+            "m_median_rel": rel(first["ts_shape"], truth["m"], first_ok)},
         "fitted_fraction": float(ok.mean()),
         "uniform_ts": {"rho_s": float(uniform.rho_s), "m": float(uniform.m)},
         "model_choice": {c.region: c.chosen for _, c, _ in choices},
@@ -244,6 +263,7 @@ def main() -> dict:
     }
     if not args.keep:
         shutil.rmtree(store_path)
+        shutil.rmtree(args.out / "pass_normals.zarr", ignore_errors=True)
     print(json.dumps(result))
     return result
 
