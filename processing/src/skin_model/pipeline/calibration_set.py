@@ -20,6 +20,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from dome_formats.calibration import CAMERAS, LIGHTS
+
 from skin_model.errors import CalibrationError
 from skin_model.geometry.camera import PinholeCamera
 from skin_model.io.calibration import LightCalibration, read_camera_levels, read_cameras
@@ -45,14 +47,14 @@ class CalibrationInForce:
 def open_calibration(folder) -> CalibrationInForce:
     """Read a set's cameras, lights and radiometry; :class:`CalibrationError` names what is missing."""
     folder = Path(folder)
-    for name in ("cameras.json", "lights.json"):
+    for name in (CAMERAS.name, LIGHTS.name):
         if not (folder / name).exists():
             raise CalibrationError(f"the calibration set {folder} has no {name}; nothing was processed. "
                                    "Run `dome calibrate daily` and process again with the new set")
-    model = RadianceModel(read_radiometry(folder), LightCalibration.read(folder / "lights.json"))
-    cameras = read_cameras(folder / "cameras.json")
+    model = RadianceModel(read_radiometry(folder), LightCalibration.read(folder / LIGHTS.name))
+    cameras = read_cameras(folder / CAMERAS.name)
     levels = {c: model.levels(c) if c in model.radiometry.cameras else lv
-              for c, lv in read_camera_levels(folder / "cameras.json").items()}
+              for c, lv in read_camera_levels(folder / CAMERAS.name).items()}
     return CalibrationInForce(folder, cameras, levels, model.lights, model)
 
 

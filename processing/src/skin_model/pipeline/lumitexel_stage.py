@@ -14,6 +14,8 @@ from __future__ import annotations
 import time
 from pathlib import Path
 
+from dome_formats.session import MANIFEST_FILE
+
 from skin_model.io.session import Session, SessionDataError
 from skin_model.pipeline.calibration_set import check_covers_session, open_calibration
 from skin_model.pipeline.lumitexels import write_lumitexels
@@ -32,7 +34,7 @@ def open_session(session_path) -> tuple[Session, Path, Path]:
         calib = session.path / man["calibration"]["folder"]
         scan = session.path / man["scan"]
     except KeyError as exc:
-        raise SessionDataError(f"session.json has no {exc.args[0]} entry") from exc
+        raise SessionDataError(f"{MANIFEST_FILE} has no {exc.args[0]} entry; nothing was processed") from exc
     return session, calib, scan
 
 

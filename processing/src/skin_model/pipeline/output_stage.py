@@ -10,6 +10,7 @@ import json
 
 import numpy as np
 
+from skin_model.fit import FitStatus
 from skin_model.maps.face_maps import write_face_maps
 
 
@@ -75,10 +76,11 @@ def stage_report(face: dict, hdr_unusable: dict, maps) -> dict:
     }
     first = r.get("first_pass")
     if first is not None:
-        both = (first["ts_status"] == 0) & (r["ts_status"] == 0)
+        both = (first["ts_status"] == FitStatus.FITTED) & (r["ts_status"] == FitStatus.FITTED)
         with np.errstate(invalid="ignore", divide="ignore"):
             rep["specular_pass"] = {
-                "fitted_first_pass": int(np.sum(first["ts_status"] == 0)), "fitted": int(np.sum(r["ts_status"] == 0)),
+                "fitted_first_pass": int(np.sum(first["ts_status"] == FitStatus.FITTED)),
+                "fitted": int(np.sum(r["ts_status"] == FitStatus.FITTED)),
                 "rho_s_change_median": _median(np.abs(r["ts_rho_s"][both] / first["ts_rho_s"][both] - 1)),
                 "m_change_median": _median(np.abs(r["ts_shape"][both] / first["ts_shape"][both] - 1)),
                 "albedo_change_median": _median(np.abs(r["albedo"] / first["albedo"] - 1))}
@@ -112,7 +114,7 @@ def summary_document(face: dict, report: dict, session_uid, pipeline: str, V: in
     """``summary.json``: the headline figures of one run."""
     r, uniform, choices = face["r"], face["uniform"], face["choices"]
     usable, counts = r["usable"], r["samples"]
-    fitted = r["ts_status"] == 0
+    fitted = r["ts_status"] == FitStatus.FITTED
     return {
         "pipeline": pipeline, "session": session_uid, "vertices": int(V),
         "usable_vertices": int(usable.sum()),
@@ -125,8 +127,8 @@ def summary_document(face: dict, report: dict, session_uid, pipeline: str, V: in
         "per_vertex_median": {"rho_s": float(np.median(r["ts_rho_s"][fitted])) if fitted.any() else None,
                               "m": float(np.median(r["ts_shape"][fitted])) if fitted.any() else None},
         "per_vertex_blinn_phong_median": {
-            "rho_s": _median(r["bp_rho_s"][r["bp_status"] == 0]),
-            "exponent": _median(r["bp_shape"][r["bp_status"] == 0])},
+            "rho_s": _median(r["bp_rho_s"][r["bp_status"] == FitStatus.FITTED]),
+            "exponent": _median(r["bp_shape"][r["bp_status"] == FitStatus.FITTED])},
         "model_selection": {c.region: {"chosen": c.chosen, "reason": c.reason} for _, c, _ in choices},
         "hdr_unusable_fraction": report["hdr"]["unusable_fraction_mean"] or 0.0,
         "scheduler": r["scheduler"], "chunks": chunks,

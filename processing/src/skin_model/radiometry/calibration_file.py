@@ -25,11 +25,13 @@ from pathlib import Path
 
 import numpy as np
 
+from dome_formats.calibration import RADIOMETRY
+
 from skin_model.errors import CalibrationError
 from skin_model.radiometry.camera import CameraRadiometry
 
-RADIOMETRY_FILE = "radiometry.json"
-RADIOMETRY_SCHEMA = "facedome.radiometry/1"
+RADIOMETRY_FILE = RADIOMETRY.name          # the names are declared once, in dome_formats
+RADIOMETRY_SCHEMA = RADIOMETRY.schema
 
 
 @dataclass
