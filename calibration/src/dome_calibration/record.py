@@ -1,4 +1,9 @@
-"""The files one daily run writes: cameras.json (geometry, levels, radiometry, colour), qc.json, fiber.json.
+"""The files one daily run writes: cameras.json (geometry, levels, radiometry, colour), radiometry.json,
+qc.json, fiber.json.
+
+``radiometry.json`` (:mod:`skin_model.radiometry.calibration_file`, schema
+``facedome.radiometry/1``) is what processing applies before Eq. 8: every
+camera's black level, response, usable maximum, flat field and colour matrix.
 
 ``cameras.json`` keeps the keys processing reads (``name, width, height, K,
 R, t_mm, black_level, saturation, trigger_line``) and adds, per camera,
@@ -22,6 +27,7 @@ from dome_calibration.step_result import StepResult
 from dome_calibration.store import read_cameras_doc, read_qc
 from dome_formats.calibration import FIBER_DAILY, FIBER_SENSOR, LIGHTS
 from skin_model.io.calibration import LightCalibration
+from skin_model.radiometry import RADIOMETRY_FILE, RadiometrySet
 
 
 def inherit(state: DailyState, folder: Path, run: set) -> list[str]:
@@ -77,7 +83,9 @@ def calibration_documents(state: DailyState, results: list[StepResult]) -> tuple
           "led_residual_rms": {str(l): f.residual_rms for l, f in report.fits.items()} if report else {},
           "rig": design.meta,
           "radiometry_qc": {c: q["response_curve"] for c, q in state.radiometry_qc.items()}}
-    extra = {}
+    # the file processing reads before Eq. 8 (schema dome_formats.calibration.RADIOMETRY)
+    extra = {RADIOMETRY_FILE: RadiometrySet(dict(state.radiometry), dict(state.colour),
+                                            design.reference_camera, "dome calibrate daily").to_json()}
     if state.fiber is not None:
         extra[FIBER_DAILY.name] = state.fiber.to_json()
         if state.fiber.sensor:

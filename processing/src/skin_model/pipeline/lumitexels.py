@@ -26,7 +26,7 @@ MAX_VIEW_DEG = 85.0
 
 def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                    lights: LightCalibration, mesh: Mesh, normals: np.ndarray, leds: list,
-                   cam_names: list, unusable: dict, progress=None):
+                   cam_names: list, unusable: dict, progress=None, radiance=None):
     """Yield ``(camera index, fr (V, L, C), wo (V, 3))`` for every camera, one at a time.
 
     Each (camera, LED) HDR image is merged once and sampled at every vertex;
@@ -52,7 +52,9 @@ def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: 
         black, sat = levels[c]
         for li, l in enumerate(leds):
             frames, exposures_s = session.exposure_stack(c, l)
-            hdr = merge_hdr(frames, exposures_s, black, sat)
+            # raw counts to linear radiance (skin_model.radiometry) before Eq. 8, when calibrated
+            hdr = (merge_hdr(frames, exposures_s, black, sat) if radiance is None
+                   else radiance.radiance(c, frames, exposures_s))
             unusable[(c, l)] = float(np.mean(np.isnan(hdr[..., 0])))
             L_cam = bilinear_sample(hdr, uv) / gain
             E, _, cos_i = lights.irradiance(l, verts, normals)
@@ -72,13 +74,17 @@ def _selection(session: Session, cameras: dict, lights: LightCalibration):
 
 def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                      lights: LightCalibration, mesh: Mesh, store_path, normals: np.ndarray | None = None,
-                     chunk_vertices: int = 4096, progress=None):
+                     chunk_vertices: int = 4096, progress=None, radiance=None):
     """Gather every vertex's BRDF samples into a new ragged chunked store, one camera at a time.
 
     Each camera's samples are staged in the store as soon as they are
     merged, then interleaved into the vertex-major layout
     (:meth:`LumitexelStore.finish_cameras`); ``levels[camera] =
     (black_level, saturation)``.
+
+    ``radiance`` (a :class:`skin_model.radiometry.RadianceModel`, whose ``lights``
+    must be the ones passed) turns raw brackets into radiance; ``None`` merges
+    them as from a linear sensor.
 
     Returns
     -------
@@ -92,7 +98,7 @@ def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
                                   chunk_vertices=chunk_vertices)
     unusable: dict = {}
     for ci, fr_c, _ in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                      cam_names, unusable, progress):
+                                      cam_names, unusable, progress, radiance):
         store.write_camera(ci, fr_c)
     store.finish_cameras()
     store.set_hdr_unusable(unusable)
