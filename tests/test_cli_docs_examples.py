@@ -6,7 +6,9 @@ mapped onto this machine:
 
 - ``/data/dome`` and the README's ``S`` (the store) become a store under
   ``tmp_path``; ``$DOME_STORE`` names it too, for the lines without ``--store``;
-- ``--rig lab`` (the lab's hardware) becomes the simulated rig ``--sim``, and
+- ``--rig-config /etc/facedome/lab.toml`` (the lab's hardware) becomes the
+  simulated rig ``--sim``; ``dome rig check`` of that file, which does not
+  exist here, must be refused with exit 2 and what to do; and
   every ``--sim`` gets a reduced rig (few LEDs and cameras, small frames) so
   that the test takes minutes, not an hour;
 - ``/dev/ttyACM0`` becomes the link of a simulated controller started here;
@@ -46,6 +48,7 @@ CAPTURE_RIG = ["--rig-opt", "n_leds=6", "--rig-opt", "n_cameras=2", "--rig-opt",
 CALIBRATION_RIG = ["--rig-opt", "n_leds=6"]
 BENCH_SIZES = {"brdf": ["--lumitexels", "40", "--samples", "100", "--scipy-lumitexels", "4"],
                "hdr": ["--size", "64", "--repeats", "1"],
+               "edit": ["--size", "256", "--iterations", "1"],
                "ingest": ["--frames-per-camera", "2", "--session-size-px", "16", "--frame-period-us", "50000",
                           "--rig-opt", "n_leds=6", "--rig-opt", "n_cameras=2", "--rig-opt", "noise=false"]}
 
@@ -103,6 +106,9 @@ class Docs:
         self.link: str | None = None
 
     def adapt(self, words: list[str]) -> list[str]:
+        if "--rig-config" in words:          # the lab's rig file: the simulated rig stands in for it
+            i = words.index("--rig-config")
+            words = [*words[:i], "--sim", *words[i + 2:]]
         words = ["--sim" if w == "lab" and i and words[i - 1] == "--rig" else w for i, w in enumerate(words)]
         words = [w for i, w in enumerate(words) if not (w == "--rig" and words[i + 1] == "--sim")]
         subst = {"/data/dome": str(self.store), "S": str(self.store), "/dev/ttyACM0": self.link,
@@ -132,6 +138,8 @@ class Docs:
             return {0, 3}          # GO, or NO-GO on the calibration alone (documented: exit 3)
         if words[0] == "process":
             return {0, 3}          # the face model, or "cannot be processed" when the capture has no scan
+        if words[:2] == ["rig", "check"]:
+            return {2}             # the lab's rig file does not exist here: refused with what to do
         return {0}
 
     def run(self, words: list[str]) -> tuple[int, dict | None, str]:
