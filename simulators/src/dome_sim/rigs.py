@@ -160,6 +160,7 @@ def _scene(name: str, options: dict):
 
 
 OPTIONS = frozenset({"n_leds", "n_cameras", "size_px", "seed", "scene", "noise", "faults", "workdir", "paper",
+                     "rig", "sensor", "subject_seed",
                      "fiber_seed", "fiber_photons", "fiber_time_scale", "fiber_leak_at_capture"})
 
 
