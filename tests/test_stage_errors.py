@@ -1,7 +1,8 @@
 """Per-stage errors of the pipeline against the simulator's ground truth.
 
-The demo's sphere (known radius, albedo, Torrance-Sparrow rho_s and m) is
-captured through the native firmware and the simulated dome, processed by
+The day's sphere (known radius, albedo, Torrance-Sparrow rho_s and m, in the
+head's place on the simulated rig at 24 LEDs, linear sensor) is captured
+through the native firmware and the simulated dome, processed by
 ``process_session``, and every stage is compared with what the simulator
 rendered: HDR radiance, photometric and corrected normals, micro-normals,
 albedo, rho_s, m.  The head-mesh subject of ``dome_sim.subjects.head`` (40k
@@ -17,7 +18,7 @@ import pytest
 from dome_sim.demo.day import DemoSettings, run_day
 from dome_sim.render.radiance import render_led
 from dome_sim.render.scenes import SphereSubject
-from dome_sim.rig import demo_rig
+from dome_sim.sim_rig import paper_sim_rig
 from dome_sim.subjects.head import head_geometry
 from skin_model.geometry.atlas import build_atlas
 from skin_model.geometry.clean import clean_mesh
@@ -35,7 +36,7 @@ def angle_deg(a, b):
 
 
 def test_every_stage_against_the_simulator_truth(tmp_path):
-    settings = DemoSettings()
+    settings = DemoSettings(n_leds=24, scene="sphere", sensor="linear")
     run_day(tmp_path, settings)
     [session_path] = list((tmp_path / "store").glob("sub-S0001/ses-*"))
     [out] = list((session_path / "derivatives").glob("skin_model-*"))
@@ -45,7 +46,7 @@ def test_every_stage_against_the_simulator_truth(tmp_path):
 
     # HDR: merged counts/s against the noise-free render times the camera's true gain.  Shot
     # noise at 4 e-/count and the two-exposure bracket leave ~1 % per pixel; 3 % is the bound.
-    rig = demo_rig(settings.n_leds, settings.n_cameras, settings.size_px, settings.seed)
+    rig = paper_sim_rig(settings.seed, settings.size_px, settings.n_leds)
     session = Session.open(session_path)
     cam = rig.cameras[0]
     errs = []

@@ -1,7 +1,9 @@
 """The foundation's thin path, end to end: firmware -> host -> simulated dome -> fit -> report.
 
-Runs the demo at its default (small) scale against the native firmware over
-its pty, and checks the recovered parameters against the simulator's truth.
+Runs the day (daily calibration, capture job, fiber sites, processing) on the
+simulated rig with the homogeneous sphere in the head's place, 24 LEDs and
+the linear sensor, against the native firmware over its pty, and checks the
+recovered parameters against the simulator's truth.
 """
 
 import json
@@ -15,10 +17,11 @@ from dome_host.errors import CameraError, HardwareError
 from dome_sim.demo.day import DemoSettings, run_day
 
 pytestmark = pytest.mark.slow
+SPHERE = {"scene": "sphere", "sensor": "linear"}
 
 
 def test_demo_recovers_albedo_rho_s_and_m(tmp_path):
-    report = run_day(tmp_path, DemoSettings())
+    report = run_day(tmp_path, DemoSettings(n_leds=24, **SPHERE))
     assert report.exists() and report.name == "report.html"
     [comparison] = list((tmp_path / "store").glob("sub-S0001/ses-*/derivatives/*/truth_comparison.json"))
     rows = {r["quantity"]: r for r in json.loads(comparison.read_text())}
@@ -44,13 +47,13 @@ def test_demo_recovers_albedo_rho_s_and_m(tmp_path):
 def test_missing_firmware_stops_with_what_to_do(tmp_path, monkeypatch):
     monkeypatch.setenv("FACEDOME_FIRMWARE", str(tmp_path / "no-such-firmware"))
     with pytest.raises(HardwareError, match="not built") as err:
-        run_day(tmp_path, DemoSettings(n_leds=4))
+        run_day(tmp_path, DemoSettings(n_leds=4, **SPHERE))
     assert "make firmware" in err.value.hint
 
 
 def test_a_camera_that_returns_nothing_is_named_and_frames_are_kept(tmp_path):
     with pytest.raises(CameraError, match="cam01") as err:
-        run_day(tmp_path, DemoSettings(n_leds=4), camera_faults={"cam01": {"drop_fraction": 1.0}})
+        run_day(tmp_path, DemoSettings(n_leds=10, **SPHERE), camera_faults={"cam01": {"drop_fraction": 1.0}})
     assert "kept in" in err.value.message
 
 
@@ -62,19 +65,23 @@ def test_a_controller_that_dies_mid_sequence_is_reported_not_waited_for(tmp_path
 
     trace = tmp_path / "rig" / "pin-trace.txt"
 
+    killed_at = []
+
     def kill_after_some_triggers():
-        deadline = time.monotonic() + 30
+        # the daily calibration comes first (it does not trigger the controller), then the capture
+        deadline = time.monotonic() + 1800
         while time.monotonic() < deadline:
             if trace.exists() and trace.read_text().count("TRIG") > 10:
                 subprocess.run(["pkill", "-KILL", "-f", f"facedome-fw --link {tmp_path}"], check=False)
+                killed_at.append(time.monotonic())
                 return
             time.sleep(0.02)
 
     killer = threading.Thread(target=kill_after_some_triggers)
     killer.start()
-    t0 = time.monotonic()
     with pytest.raises(HardwareError, match="stopped answering"):
-        run_day(tmp_path, DemoSettings(n_leds=12))
+        run_day(tmp_path, DemoSettings(n_leds=12, **SPHERE))
     killer.join()
-    # noticed within a few heartbeat periods, not at the end of the sequence's deadline
-    assert time.monotonic() - t0 < 10
+    # noticed within a few heartbeat periods of the controller's death, not at the end of the
+    # sequence's deadline
+    assert killed_at and time.monotonic() - killed_at[0] < 10

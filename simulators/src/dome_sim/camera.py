@@ -27,8 +27,9 @@ class SimCamera:
                  sensor=None):
         """``sensor``: a :class:`dome_sim.sensor.SensorModel` for the richer sensor (response
         curve, Bayer mosaic, vignetting, crosstalk, dark current); None keeps the linear one."""
-        self.spec, self.radiance, self.rng, self.noise = spec, radiance, rng, noise
+        self.spec, self.rng, self.noise = spec, rng, noise
         self.sensor = sensor
+        self.set_radiance(radiance)
         self._vignette = sensor.vignetting_map() if sensor is not None and sensor.vignetting else None
         self.drop_fraction, self.corrupt_fraction = drop_fraction, corrupt_fraction
         self._frames: queue.Queue = queue.Queue()
@@ -36,6 +37,30 @@ class SimCamera:
         self._frame_id = 0
         self._lock = threading.Lock()
         self.exposures_seen = 0
+
+    def set_radiance(self, radiance: RadianceCache) -> None:
+        """Look at another scene; signals kept for the previous one are dropped."""
+        self.radiance = radiance
+        self._signals: dict[int, np.ndarray] = {}
+
+    def prepare(self, channel: int) -> None:
+        """Keep the noise-free signal rate of LED ``channel`` (float32, the sensor's front end), so
+        that a frame under it costs only the noise, response, ADC (and demosaic) of :meth:`expose`."""
+        self._signals[int(channel)] = self._signal_rate(int(channel)).astype(np.float32)
+
+    def signal_bytes(self) -> int:
+        """Memory (bytes) that :meth:`prepare` keeps per LED."""
+        s = self.spec
+        return 4 * s.width * s.height * (1 if self.sensor is not None and self.sensor.bayer else 3)
+
+    def _signal_rate(self, channel: int) -> np.ndarray:
+        kept = self._signals.get(channel)
+        if kept is not None:
+            return kept
+        image = self.radiance.image(self.spec, channel)
+        if self.sensor is not None:
+            return self.sensor.signal_rate(image, self._vignette)
+        return image * self.spec.gain
 
     @property
     def info(self) -> CameraInfo:
@@ -88,16 +113,16 @@ class SimCamera:
         (H, W, 3) with the linear sensor or a demosaicing one, (H, W) for a raw Bayer mosaic.
         """
         s = self.spec
+        signal = None
+        for channel, dose_s in doses:                     # linear counts above black, per colour site
+            part = self._signal_rate(int(channel)) * dose_s
+            signal = part if signal is None else signal + part
+        if signal is None:
+            signal = np.zeros((s.height, s.width) if self.sensor is not None and self.sensor.bayer
+                              else (s.height, s.width, 3))
         if self.sensor is not None:
             width_s = exposure_s if exposure_s and exposure_s > 0 else max(sum(d for _, d in doses), 1e-6)
-            radiance = np.zeros((s.height, s.width, 3))
-            for channel, dose_s in doses:
-                radiance += self.radiance.image(s, channel) * (dose_s / width_s)
-            return self.sensor.expose(radiance, width_s, self.rng if self.sensor.noise else None,
-                                      vignette=self._vignette)
-        signal = np.zeros((s.height, s.width, 3))
-        for channel, dose_s in doses:
-            signal += self.radiance.image(s, channel) * (s.gain * dose_s)
+            return self.sensor.expose_signal(signal, width_s, self.rng if self.sensor.noise else None)
         if self.noise:
             electrons = self.rng.poisson(signal * s.electrons_per_count)
             signal = electrons / s.electrons_per_count

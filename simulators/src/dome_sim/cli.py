@@ -12,15 +12,23 @@ from pathlib import Path
 def register_demo(nouns) -> None:
     parser = nouns.add_parser("demo", help="a whole simulated day: calibrate, capture, process, report")
     parser.add_argument("--out", default="demo-output", help="output folder (default: demo-output)")
-    parser.add_argument("--scale", choices=("small",), default="small",
-                        help="small: a few LEDs and cameras, a sphere subject")
-    parser.add_argument("--seed", type=int, default=7)
+    parser.add_argument("--size-px", type=int, default=None,
+                        help="frame width of the 16 cameras (default: the simulated rig's, "
+                             "dome_sim.sim_rig.SIM_RIG; 1300 is the paper's 1300 x 1030)")
+    parser.add_argument("--n-leds", type=int, default=None, help="LEDs of the dome (default 150)")
+    parser.add_argument("--scene", choices=("face", "sphere"), default="face",
+                        help="what is captured (default: the simulated head)")
+    parser.add_argument("--sensor", choices=("full", "linear"), default="full",
+                        help="the cameras' sensor model (default full: response, vignetting, crosstalk, mosaic)")
+    parser.add_argument("--seed", type=int, default=None)
     parser.set_defaults(handler=_demo)
 
 
 def _demo(args):
     from dome_sim.demo.day import DemoSettings, run_day
-    report = run_day(Path(args.out), DemoSettings(seed=args.seed))
+    given = {"size_px": args.size_px, "n_leds": args.n_leds, "seed": args.seed}
+    settings = DemoSettings(scene=args.scene, sensor=args.sensor, **{k: v for k, v in given.items() if v is not None})
+    report = run_day(Path(args.out), settings)
     return {"ok": True, "report": str(report)}
 
 

@@ -7,6 +7,7 @@ camera protocol and are triggered by the controller's own pin changes.
 
 from __future__ import annotations
 
+import time
 from pathlib import Path
 
 import numpy as np
@@ -14,10 +15,13 @@ import numpy as np
 from dome_host.mcu.link import McuLink
 from dome_sim.camera import SimCamera
 from dome_sim.controller import ControllerProcess, start_controller
-from dome_sim.render.radiance import RadianceCache
+from dome_sim.render.radiance import radiance_source
 from dome_sim.sensor import SensorModel
 from dome_sim.rig import Rig
 from dome_sim.trace import TraceFollower
+
+
+MEMORY_BUDGET_BYTES = 4 * 1024**3      # what a capture may keep of noise-free signals (float32)
 
 
 class SimulatedDome:
@@ -47,7 +51,7 @@ class SimulatedDome:
         try:
             self.follower = TraceFollower(str(self.controller.trace_path))
             self.follower.start()
-            cache = RadianceCache(self._scene, self.rig)
+            cache = radiance_source(self._scene, self.rig)
             rng = np.random.default_rng(self.rig.seed)
             for spec in self.rig.cameras:
                 faults = {**self.camera_faults.get("*", {}), **self.camera_faults.get(spec.name, {})}
@@ -74,9 +78,36 @@ class SimulatedDome:
     def set_scene(self, scene) -> None:
         """Put another object at the head position (a calibration target, a subject)."""
         self._scene = scene
-        cache = RadianceCache(scene, self.rig)
+        cache = radiance_source(scene, self.rig)
         for cam in self.cameras.values():
-            cam.radiance = cache
+            cam.set_radiance(cache)
+
+    def prepare_capture(self, channels: tuple[int, ...], progress=None) -> int:
+        """Render the scene under ``channels`` for every camera now and keep each as its sensor's
+        noise-free signal (when that fits :data:`MEMORY_BUDGET_BYTES`); returns the shortest
+        trigger period (us) at which the cameras keep up.
+
+        LEDs are the outer loop, so each LED's shadow map and subsurface blur serve all 16
+        cameras.  A real camera makes a frame in its trigger slot; a simulated one spends CPU on
+        it (the sensor's noise, response and ADC, and the render too when nothing could be kept).
+        All cameras share one trace-follower thread, so a slot must hold ``n_cameras`` frames;
+        twice the measured cost leaves room for a loaded machine.
+        """
+        channels = [int(c) for c in channels]
+        cams = list(self.cameras.values())
+        if sum(c.signal_bytes() for c in cams) * len(channels) <= MEMORY_BUDGET_BYTES:
+            for k, ch in enumerate(channels):
+                for cam in cams:
+                    cam.prepare(ch)
+                if progress is not None:
+                    progress(k + 1, len(channels))
+        doses = ((channels[0], 1e-3),)
+        cams[0].expose(doses, 1e-3)                  # warm; an LED not kept is rendered in each
+        t0 = time.perf_counter()
+        for _ in range(3):
+            cams[0].expose(doses, 1e-3)
+        per_frame_s = (time.perf_counter() - t0) / 3
+        return int(2.0e6 * per_frame_s * len(cams))
 
     def close(self) -> None:
         if self.link is not None:

@@ -27,12 +27,20 @@ from __future__ import annotations
 
 import json
 from dataclasses import dataclass, field, replace
+from functools import lru_cache
 from pathlib import Path
 
 import numpy as np
 from scipy.ndimage import convolve
 
 from dome_sim.rig import CameraSpec
+
+
+@lru_cache(maxsize=8)
+def _float_masks(height: int, width: int) -> np.ndarray:
+    masks = bayer_masks(height, width).astype(float)
+    masks.flags.writeable = False
+    return masks
 
 
 def bayer_masks(height: int, width: int) -> np.ndarray:
@@ -46,13 +54,17 @@ def bayer_masks(height: int, width: int) -> np.ndarray:
 
 def mosaic(image: np.ndarray) -> np.ndarray:
     """RGGB mosaic (H, W) of an image (H, W, 3)."""
-    masks = bayer_masks(*image.shape[:2])
-    return np.einsum("chw,hwc->hw", masks, image)
+    out = np.empty(image.shape[:2], dtype=np.result_type(image.dtype, np.float64))
+    out[0::2, 0::2] = image[0::2, 0::2, 0]
+    out[0::2, 1::2] = image[0::2, 1::2, 1]
+    out[1::2, 0::2] = image[1::2, 0::2, 1]
+    out[1::2, 1::2] = image[1::2, 1::2, 2]
+    return out
 
 
 def demosaic_bilinear(raw: np.ndarray) -> np.ndarray:
     """Bilinear demosaic of an RGGB mosaic (H, W) into float (H, W, 3)."""
-    masks = bayer_masks(*raw.shape).astype(float)
+    masks = _float_masks(*raw.shape)
     k_g = np.array([[0, 1, 0], [1, 4, 1], [0, 1, 0]], float) / 4.0
     k_rb = np.array([[1, 2, 1], [2, 4, 2], [1, 2, 1]], float) / 4.0
     raw = raw.astype(float)
@@ -144,12 +156,23 @@ class SensorModel:
         -------
         ndarray of uint16, shape (H, W) for a Bayer mosaic, (H, W, 3) otherwise or when demosaiced
         """
-        s = (np.asarray(radiance_rgb, float) @ (self.crosstalk.T * (self.gain * exposure_s)))
+        return self.expose_signal(self.signal_rate(radiance_rgb, vignette) * exposure_s, exposure_s, rng)
+
+    def signal_rate(self, radiance_rgb: np.ndarray, vignette: np.ndarray | None = None) -> np.ndarray:
+        """Linear counts per second above black (H, W) for a Bayer mosaic, (H, W, 3) otherwise:
+        ``gain * (C @ L)`` times the vignetting, sampled by the mosaic (the noise-free front end)."""
+        s = np.asarray(radiance_rgb, float) @ (self.crosstalk.T * self.gain)
         if self.vignetting:
             s *= (self.vignetting_map() if vignette is None else vignette)[..., None]
         if self.bayer:
             s = mosaic(s)
-        s = s + self.dark_counts_per_s * exposure_s
+        return s
+
+    def expose_signal(self, signal_counts: np.ndarray, exposure_s: float,
+                      rng: np.random.Generator | None = None) -> np.ndarray:
+        """Raw frame from the light's linear counts above black (``signal_rate`` x seconds of light):
+        dark current, shot noise, full well, response, read noise, ADC and the optional demosaic."""
+        s = signal_counts + self.dark_counts_per_s * exposure_s
         full_e = self.full_well_counts * self.electrons_per_count
         if self.noise:
             if rng is None:

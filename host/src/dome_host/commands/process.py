@@ -1,4 +1,8 @@
-"""``dome process SESSION``: run the reflectance pipeline on a stored session.
+"""``dome process SESSION``: the reflectance pipeline and the face model package of a stored session.
+
+SESSION is a session folder or a session uid (or a unique prefix of one) of
+the store's catalog.  Results go to a new ``derivatives/<run>/`` folder of
+the session, the face model package to ``derivatives/<run>/face_model/``.
 
 A session that cannot be read (not a session folder, a corrupted ledger
 line, a truncated chunk) ends with exit 2 or 3 and a sentence saying what
@@ -13,6 +17,8 @@ import json
 import shutil
 from pathlib import Path
 
+from dome_formats.session import MANIFEST_FILE
+from dome_host.commands.options import add_store_argument
 from dome_host.errors import DomeError, UsageError
 
 # What reading a damaged session raises (JSON, zarr, the codecs, the file system); a TypeError or
@@ -21,8 +27,9 @@ DATA_ERRORS = (OSError, ValueError, KeyError, IndexError, RuntimeError, EOFError
 
 
 def register(nouns) -> None:
-    parser = nouns.add_parser("process", help="fit the skin model to a captured session")
-    parser.add_argument("session", help="path of a session folder in the store")
+    parser = nouns.add_parser("process", help="fit the skin model to a captured session; write its face model")
+    parser.add_argument("session", help="a session folder, or a session uid (or unique prefix) in the store")
+    add_store_argument(parser)
     parser.add_argument("--scheduler", metavar="ADDRESS", default=None,
                         help="Dask scheduler (tcp://host:port) to run the vertex chunks on; "
                              "default: in this process")
@@ -34,14 +41,20 @@ def register(nouns) -> None:
     parser.set_defaults(handler=_process)
 
 
-def session_folder(ref: str) -> Path:
-    """``ref`` as a session folder that names its calibration set; UsageError or DomeError otherwise."""
+def session_folder(ref: str, store: Path) -> Path:
+    """``ref`` (a folder, or a uid or prefix of the store's catalog) as a session folder that
+    names its calibration set; UsageError or DomeError otherwise."""
     folder = Path(ref)
-    manifest_path = folder / "session.json"
-    if not manifest_path.is_file():
-        raise UsageError(f"{ref} is not a session folder (no session.json); nothing was written",
-                         hint="give the session's folder, e.g. store/sub-S0042/ses-...; "
-                              "'dome session show UID' prints it")
+    if not (folder / MANIFEST_FILE).is_file():
+        if not (Path(store) / "catalog.sqlite").exists() and not Path(store).is_dir():
+            raise UsageError(f"{ref} is not a session folder (no {MANIFEST_FILE}) and there is no "
+                             f"store at {store} to look it up in; nothing was written",
+                             hint="give the session's folder, or its uid with --store")
+        from dome_host.catalog import Catalog
+        catalog = Catalog(store)
+        catalog.sync()
+        folder = Path(catalog.find_session(ref)["folder"])
+    manifest_path = folder / MANIFEST_FILE
     try:
         manifest = json.loads(manifest_path.read_text())
     except (OSError, ValueError) as exc:
@@ -60,13 +73,13 @@ def _partials(folder: Path) -> set[Path]:
 
 def _process(args):
     from skin_model.errors import ProcessingError
-    from skin_model.pipeline.process import process_session
-    folder = session_folder(args.session)
+    from skin_model.pipeline.face_model_run import process_to_face_model
+    folder = session_folder(args.session, args.store)
     before = _partials(folder)
     try:
-        summary = process_session(folder, progress=print, scheduler=args.scheduler,
-                                  chunk_vertices=args.chunk_vertices, target_vertices=args.target_vertices,
-                                  map_size=args.map_size)
+        summary = process_to_face_model(folder, progress=print, scheduler=args.scheduler,
+                                        chunk_vertices=args.chunk_vertices,
+                                        target_vertices=args.target_vertices, map_size=args.map_size)
     except BaseException as exc:
         for partial in _partials(folder) - before:       # this run's half-made output
             shutil.rmtree(partial, ignore_errors=True)
@@ -76,5 +89,12 @@ def _process(args):
                             hint="check it with 'dome session validate'; resume it if frames are "
                                  "missing, or report the folder if it is damaged") from exc
         raise
-    print(f"results in {summary['output']}")
+    sub = summary.get("subsurface")
+    if sub:
+        for site, models in sub["sites"].items():
+            print(f"sigma_tr at {site}: " + "; ".join(f"{m} {', '.join(f'{v:.3f}' for v in st)}"
+                                                      for m, st in models.items()) + " mm^-1")
+        print(f"sigma_tr used ({sub['sigma_tr_source']} average): "
+              f"{', '.join(f'{v:.4f}' for v in sub['sigma_tr'])} mm^-1")
+    print(f"results in {summary['output']}; face model in {summary.get('face_model')}")
     return summary

@@ -97,6 +97,9 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
     if site_dir.exists():
         raise UsageError(f"{site} was already measured in this session ({site_dir}); it is kept",
                          hint="measure it in a new session, or choose another site")
+    place = getattr(handle, "place_fiber_head", None)
+    if place is not None:           # a simulated rig is told where the head sits (a real one is placed by hand)
+        place(site)
     trace = _SuctionTrace(head)
     trace.start()
     progress(f"  {site}: waiting for the membrane to settle at {setpoint_kpa:.1f} kPa, then 23 brackets")

@@ -27,13 +27,13 @@ from dome_host.store.capture_lock import CaptureLock
 from dome_host.rigs.providers import led_channels
 from dome_host.session.thumbnails import thumbnail
 from dome_host.errors import DomeError, SafetyShutdown
-from dome_host.mcu.plan import validate_plan
+from dome_host.mcu.plan import DEFAULT_LIMITS, validate_plan
 from dome_host.protocol.dictionary import COMMANDS
 from dome_host.session.capture import CaptureAborted, run_capture
 from dome_host.session.manifest import session_manifest
 from dome_host.session.plan import CapturePlan
 from dome_host.session.resume import check_rig, plan_from_manifest, prepare_controller, prepare_session
-from dome_host.store.session_store import SessionWriter, new_session
+from dome_host.store.session_store import SessionWriter, new_session, record_scan
 
 THUMBNAIL_EVERY_S = 0.3
 PRESSURE_EVERY_S = 0.2
@@ -171,13 +171,14 @@ class CaptureJob:
         if req.resume:
             manifest, only, torn = prepare_session(Path(req.resume))
             check_rig(manifest, handle)
+            plan = plan_from_manifest(manifest)
+            self._prepare(handle, plan.leds, plan.frame_period_us)
             found = prepare_controller(handle.link)
             self._controller_notes(found)
             writer = SessionWriter.reopen(Path(req.resume))
             writer.start_run(resumed=True, missing=len(only), torn_ledger_bytes=torn, controller=found,
                              reset_cause=handle.identity.reset_cause)
             self.catalog.add_session(manifest, writer.path)
-            plan = plan_from_manifest(manifest)
             self._period_s = plan.frame_period_us / 1e6
             return writer, plan, only, manifest
         check_pseudonym(req.subject)
@@ -185,11 +186,14 @@ class CaptureJob:
         if "override" in calibration:
             self.add_fault(f"capturing on an out-of-date calibration, as overridden: "
                            f"{calibration['override']['reason']}", "run the daily calibration soon")
+        leds = tuple(req.leds or led_channels(handle))
+        period_us = self._prepare(handle, leds, req.frame_period_us)
         found = prepare_controller(handle.link)
         self._controller_notes(found)
-        plan = CapturePlan(leds=tuple(req.leds or led_channels(handle)), exposures_us=tuple(req.exposures_us),
+        self._period_s = period_us / 1e6
+        plan = CapturePlan(leds=leds, exposures_us=tuple(req.exposures_us),
                            trigger_lines=dict(handle.trigger_lines), order=req.order,
-                           settle_us=req.settle_us, frame_period_us=req.frame_period_us,
+                           settle_us=req.settle_us, frame_period_us=period_us,
                            trigger_latency_us=getattr(handle, "trigger_latency_us", 0))
         plan.validate()
         validate_plan(plan.controller_steps())     # the firmware's limits, before the folder exists
@@ -201,9 +205,31 @@ class CaptureJob:
         write_truth = getattr(handle, "write_truth", None)
         if write_truth is not None:
             write_truth(writer.path / "truth")
+        # a rig with a scanner scans the subject: processing needs the mesh
+        take_scan = getattr(handle, "scan", None)
+        if take_scan is not None:
+            record_scan(writer.path, take_scan(writer.path))
         manifest = read_manifest(writer.path)
         self.catalog.add_session(manifest, writer.path)
         return writer, plan, None, manifest
+
+    def _prepare(self, handle, leds: tuple[int, ...], period_us: int) -> int:
+        """Let a rig that renders its frames (the simulated one) do so ahead; the trigger period,
+        lengthened if its cameras cannot make frames that fast."""
+        prepare = getattr(handle, "prepare_capture", None)
+        if prepare is None:
+            return period_us
+        slowest_us = int(prepare(leds))
+        if slowest_us <= period_us:
+            return period_us
+        n_steps = len(leds) * len(self.request.exposures_us)
+        longest_us = DEFAULT_LIMITS.max_plan_us // max(n_steps, 1) - 1_000     # the firmware's sequence cap
+        chosen = max(period_us, min(slowest_us, longest_us))
+        self.add_fault(f"the rig's cameras make at most one frame every {slowest_us / 1e3:.0f} ms; "
+                       f"the trigger period is {chosen / 1e3:.0f} ms instead of {period_us / 1e3:.0f} ms"
+                       + ("" if chosen >= slowest_us else
+                          " (the longest the firmware's sequence cap allows: late frames are re-shot)"))
+        return chosen
 
     def _controller_notes(self, found: dict) -> None:
         self._update(controller=found)

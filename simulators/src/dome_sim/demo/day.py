@@ -1,56 +1,54 @@
-"""A simulated day at the dome: calibrate, capture a subject, process, report.
+"""A simulated day at the dome: daily calibration, a face captured, three fiber sites, processing, report.
 
-Every step goes through the same code a real day uses: the native controller
-firmware over a pseudo-terminal, the host's capture engine and session store,
-the calibration and processing packages.  Only the dome itself (LEDs,
-cameras, subject) is simulated.
+Every step is the runtime's own code, called as the commands call it: the
+daily routine (``dome_calibration.daily.run_daily``, as ``dome calibrate
+daily``), the capture job (``dome_host.session.job.CaptureJob``, as ``dome
+capture run`` and the daemon: interlocks, capture lock, catalog), the fiber
+measurement (``dome_host.commands.fiber.measure_with``, as ``dome fiber
+measure``) and the processing to the face model package
+(``skin_model.pipeline.face_model_run.process_to_face_model``, as ``dome
+process``).  Only the dome is simulated, one rig for all of it
+(:mod:`dome_sim.sim_rig`), reached through the same rig providers the
+commands load (``dome.calibration_rigs`` and ``dome.rigs``, name ``sim``);
+what is the simulation's alone is the report's comparison with the truth.
 """
 
 from __future__ import annotations
 
-import json
-import sys
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
 
-import numpy as np
-
-from dome_calibration.fiber_head import calibrate_head
-from dome_calibration.lights import fit_lights
-from dome_calibration.store import write_calibration
-from dome_calibration.targets import PlanarTarget
+from dome_calibration.daily import run_daily
+from dome_calibration.rig import load_rig
 from dome_host.session.fiber_site import FIBER_CALIBRATION_FILE, measure_with
-from dome_host.errors import CameraError
-from dome_host.session.capture import run_capture
-from dome_host.session.manifest import session_manifest
-from dome_host.session.plan import CapturePlan
-from dome_host.store.session_store import new_session, record_scan
-from skin_model.geometry.camera import PinholeCamera
-from skin_model.geometry.mesh import Mesh, write_obj
-from skin_model.hdr import merge_hdr
-from skin_model.io.session import Session
-from skin_model.model.assemble import write_face_model_package
-from skin_model.pipeline.process import process_session
-from skin_model.pipeline.subsurface import subsurface_stage
-from skin_model.radiometry import RADIOMETRY_FILE, CameraRadiometry, RadiometrySet
+from dome_host.errors import CameraError, DomeError
+from dome_host.rigs.providers import open_rig
+from dome_host.session.job import CaptureJob, CaptureRequest
+from skin_model.pipeline.face_model_run import process_to_face_model
+from dome_sim.controller import firmware_binary
 from dome_sim.demo.report import write_report
-from dome_sim.rigs import provide
-from dome_sim.sensor_head.reference import SimReferenceHead
-from dome_sim.render.scenes import FluorilonTarget, SphereSubject
+from dome_sim.rigs import FIBER_SITES
+from dome_sim.sim_rig import SIM_RIG
 
-SUBJECT_ID = "S0001"        # pseudonymous: the simulated sphere has no name
-FIBER_SITES = ("forehead", "cheek", "chin")
+SUBJECT_ID = "S0001"        # pseudonymous: the simulated head has no name
 
 
 @dataclass
 class DemoSettings:
-    n_leds: int = 24
-    n_cameras: int = 3
-    size_px: int = 160
+    """The day's rig and capture: the paper's dome (150 LEDs, 16 cameras) at a reduced frame.
+
+    ``scene`` is what sits at the head position for the capture (``face``, ``sphere``);
+    ``n_leds`` below 150 takes the most frontal LEDs of the geodesic dome.
+    """
+
+    n_leds: int = SIM_RIG["n_leds"]
+    size_px: int = SIM_RIG["size_px"]
     exposures_us: tuple[int, int] = (4_000, 24_000)
-    seed: int = 7
-    mesh_subdivisions: int = 5
+    seed: int = SIM_RIG["seed"]
+    scene: str = "face"
+    sensor: str = "full"
+    map_size: int = 512
 
 
 @dataclass
@@ -63,140 +61,76 @@ class Progress:
         self.step += 1
         print(f"[{self.step}/{self.total}] {text}  ({time.monotonic() - self.t0:.1f} s)", flush=True)
 
-    @staticmethod
-    def bar(done: int, total: int) -> None:
-        """A progress bar on a terminal; quarter-way lines in a log."""
-        width = 30
-        fill = int(width * done / max(total, 1))
-        line = f"      [{'#' * fill}{'.' * (width - fill)}] {done}/{total} frames"
-        if sys.stdout.isatty():
-            print("\r" + line, end="\n" if done >= total else "", flush=True)
-        elif done == total or (4 * done) // total != (4 * (done - 1)) // total:
-            print(line, flush=True)
+
+def rig_options(settings: DemoSettings) -> dict:
+    """The options every provider of the one simulated rig is given."""
+    return {"n_leds": settings.n_leds, "size_px": settings.size_px, "seed": settings.seed}
 
 
-def _capture(dome, store: Path, subject: str, plan: CapturePlan, calibration: dict, purpose: str):
-    infos = {name: cam.info for name, cam in dome.cameras.items()}
-    manifest = session_manifest(plan, infos, dome.identity, calibration, operator="demo", purpose=purpose)
-    shapes = {name: (i.height, i.width, i.channels) for name, i in infos.items()}
-    writer = new_session(store, subject, manifest, shapes, len(plan.meanings()))
-    try:
-        result = run_capture(dome.link, dome.cameras, plan, writer, progress=Progress.bar)
-    except BaseException:
-        writer.close(status="incomplete")
-        raise
-    writer.close(status="complete" if not result.missing else "incomplete",
-                 capture={"frames": result.frames_written, "missing": len(result.missing),
-                          "passes": result.passes, "wall_s": result.wall_s})
-    if result.missing:
-        by_camera: dict = {}
-        for cam, _ in result.missing:
-            by_camera[cam] = by_camera.get(cam, 0) + 1
-        worst = ", ".join(f"{cam} ({n} frames)" for cam, n in sorted(by_camera.items()))
-        raise CameraError(
-            f"after {result.passes} passes these cameras still miss frames: {worst}; "
-            f"the {result.frames_written} frames that arrived are kept in {writer.path}",
-            hint="check the camera's cable and its trigger line, then run the capture again")
-    return writer.path, result
-
-
-def _calibrate(handle, rig, store: Path, settings: DemoSettings, prog: Progress) -> Path:
-    dome = handle.dome
-    leds = tuple(l.channel for l in rig.leds)
-    plan = CapturePlan(leds=leds, exposures_us=settings.exposures_us, trigger_lines=dome.trigger_lines)
-    dome.set_scene(FluorilonTarget())
-    path, _ = _capture(dome, store, "fluorilon", plan, {"folder": None}, purpose="calibration")
-    session = Session.open(path)
-    cams_doc = rig.cameras_json()
-    cams = {c["name"]: PinholeCamera.from_json(c) for c in cams_doc["cameras"]}
-    levels = {c["name"]: (c["black_level"], c["saturation"]) for c in cams_doc["cameras"]}
-    hdr = {}
-    for cam in session.cameras:
-        for led in leds:
-            frames, exposures_s = session.exposure_stack(cam, led)
-            hdr[(cam, led)] = merge_hdr(frames, exposures_s, *levels[cam])
-    positions = {l.channel: np.asarray(l.position_mm) for l in rig.leds}
-    lights, report = fit_lights(hdr, cams, positions, PlanarTarget(), reference_camera=rig.cameras[0].name)
-    # the fiber head on its references: cap (darks), flat, two phantoms of certified optics
-    fiber_cal, _ = calibrate_head(SimReferenceHead(handle.fiber_sim))
-    # the demo's simulated cameras are ideal linear sensors: their radiometry is declared, not fitted
-    radiometry = RadiometrySet({c.name: CameraRadiometry.linear(c.black_level, c.saturation, (c.height, c.width),
-                                                                c.bit_depth) for c in rig.cameras},
-                               {}, rig.cameras[0].name, "declared: the demo's cameras are linear sensors")
-    folder = write_calibration(store, lights, cams_doc,
-                               {"led_residual_rms": report.residual_rms, "flagged": report.flagged,
-                                "source_session": str(path), "fiber": fiber_cal.to_json()},
-                               extra={"fiber-sensor.json": fiber_cal.sensor_json(),
-                                      RADIOMETRY_FILE: radiometry.to_json()})
-    worst = max(report.residual_rms.values())
-    print(f"      {len(lights.intensity)} LEDs fitted, worst cross-camera residual {worst:.2%}; "
-          f"{len(report.flagged)} flagged", flush=True)
+def _calibrate(store: Path, settings: DemoSettings) -> Path:
+    rig = load_rig("sim", **rig_options(settings))
+    ok, results, folder = run_daily(rig, store, echo=lambda s: print("      " + s, flush=True))
+    if not ok:
+        failed = results[-1]
+        raise DomeError(f"the daily calibration FAILED at step {failed.name}: {'; '.join(failed.reasons)} "
+                        f"(record in {folder})", hint=failed.fix)
     return folder
 
 
-def _measure_fiber_sites(handle, session_path: Path, calib_folder: Path) -> dict:
-    results, media = {}, {}
-    for site in FIBER_SITES:
-        media[site] = handle.place_fiber_head(site)
-        results[site] = measure_with(handle, session_path, site, calib_folder / FIBER_CALIBRATION_FILE,
-                                     progress=lambda text: print("    " + text, flush=True))
-    return media
+def _capture(handle, store: Path, settings: DemoSettings) -> dict:
+    quarter = [-1]
+
+    def bar(j: CaptureJob) -> None:
+        s = j.state
+        q = int(4 * s["frames_done"] / max(s["frames_total"], 1))
+        if s["frames_total"] and q != quarter[0]:
+            quarter[0] = q
+            print(f"      {s['frames_done']}/{s['frames_total']} frames", flush=True)
+
+    job = CaptureJob(store, CaptureRequest(subject=SUBJECT_ID, exposures_us=tuple(settings.exposures_us),
+                                           operator="demo"), on_update=bar)
+    summary = job.run(handle)
+    for fault in job.state["faults"]:
+        print(f"      note: {fault['text']}", flush=True)
+    if summary["missing"]:
+        worst = next((f["text"] for f in reversed(job.state["faults"]) if "miss frames" in f["text"]), "")
+        raise CameraError(f"{worst}; the {summary['frames']} frames that arrived are kept in {summary['session']}",
+                          hint="check the camera's cable and its trigger line, then resume the session")
+    return summary
 
 
 def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict | None = None) -> Path:
+    """The whole day into ``out`` (``out/store``, ``out/report.html``); returns the report's path."""
     settings = settings or DemoSettings()
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     store = out / "store"
-    prog = Progress(total=8)
-    subject = SphereSubject()
-    options = {"n_leds": settings.n_leds, "n_cameras": settings.n_cameras, "size_px": settings.size_px,
-               "seed": settings.seed, "scene": "fluorilon", "workdir": str(out / "rig"),
-               "faults": camera_faults}
-    prog.stage(f"starting the simulated dome: native controller, {settings.n_cameras} cameras, "
+    prog = Progress(total=7)
+    options = {**rig_options(settings), "scene": settings.scene, "sensor": settings.sensor,
+               "workdir": str(out / "rig"), "faults": camera_faults}
+    firmware_binary()           # the simulated dome's controller: say at once if it is not built
+    prog.stage("daily calibration (dome calibrate daily): caps and diffusers, ChArUco board, colour chart, "
+               "Fluorilon under every LED, fiber head on its references")
+    calib_folder = _calibrate(store, settings)
+    prog.stage(f"starting the simulated dome: native controller, 16 cameras at {settings.size_px} px, "
                f"{settings.n_leds} LEDs, fiber sensor head")
-    with provide(options) as handle:
-        dome, rig = handle.dome, handle.rig
-        prog.stage("daily calibration: Fluorilon target under every LED, fiber head on its references")
-        calib_folder = _calibrate(handle, rig, store, settings, prog)
-        prog.stage(f"capturing subject {SUBJECT_ID}: {len(rig.leds)} LEDs x "
-                   f"{len(settings.exposures_us)} exposures x {len(rig.cameras)} cameras")
-        dome.set_scene(subject)
-        plan = CapturePlan(leds=tuple(l.channel for l in rig.leds), exposures_us=settings.exposures_us,
-                           trigger_lines=dome.trigger_lines)
-        rel_calib = Path("..") / ".." / calib_folder.relative_to(store)
-        session_path, result = _capture(dome, store, SUBJECT_ID, plan,
-                                        {"folder": str(rel_calib), "uid": calib_folder.name},
-                                        purpose="subject")
-        print(f"      {result.frames_written} frames stored, {len(result.missing)} missing, "
-              f"{result.passes} pass(es), {result.wall_s:.1f} s", flush=True)
-        prog.stage(f"fiber sensor at {', '.join(FIBER_SITES)}: suction by the controller's pump loop, "
-                   f"23 brackets each")
-        fiber_media = _measure_fiber_sites(handle, session_path, calib_folder)
-    (session_path / "scan").mkdir()
-    write_obj(session_path / "scan" / "mesh.obj", Mesh(*subject.scanner_mesh(settings.mesh_subdivisions)))
-    record_scan(session_path, "scan/mesh.obj")
-    (session_path / "truth").mkdir()
-    (session_path / "truth" / "ground_truth.json").write_text(json.dumps(
-        {"subject": subject.truth(), "rig": rig.truth_json(), "fiber_skin": {site: _media_truth(m) for site, m in fiber_media.items()}},
-        indent=2, default=float))
-    prog.stage("processing: HDR, lumitexels, albedo (Eq. 9), Torrance-Sparrow fit (Eq. 12-14)")
-    summary = process_session(session_path, progress=lambda s: print("    " + s, flush=True))
-    derivatives = Path(summary["output"])
-    prog.stage("subsurface: sigma_tr per site, Eq. 16 inverted at sigma_tr_avg, face model package")
-    subsurface = subsurface_stage(session_path, np.asarray(summary["albedo_median"]))
-    (derivatives / "subsurface.json").write_text(json.dumps(subsurface, indent=2))
-    package = write_face_model_package(derivatives, subsurface)
-    print(f"      face model package: {package}", flush=True)
-    print(f"      sigma_a {np.round(subsurface['sigma_a'], 4).tolist()} mm^-1, sigma_s' "
-          f"{np.round(subsurface['sigma_s_prime'], 3).tolist()} mm^-1 (alpha_avg "
-          f"{np.round(subsurface['alpha_avg'], 3).tolist()})", flush=True)
+    with open_rig("sim", options) as handle:
+        prog.stage(f"capturing subject {SUBJECT_ID} (dome capture run): {settings.n_leds} LEDs x "
+                   f"{len(settings.exposures_us)} exposures x {len(handle.cameras)} cameras, and the scan")
+        summary = _capture(handle, store, settings)
+        session = Path(summary["session"])
+        print(f"      {summary['frames']} frames stored in {summary['passes']} pass(es), "
+              f"{summary['wall_s']:.1f} s", flush=True)
+        prog.stage(f"fiber sensor at {', '.join(FIBER_SITES)} (dome fiber measure): suction by the "
+                   f"controller's pump loop")
+        for site in FIBER_SITES:
+            measure_with(handle, session, site, calib_folder / FIBER_CALIBRATION_FILE,
+                         progress=lambda text: print("      " + text, flush=True))
+    prog.stage("processing (dome process): HDR, lumitexels, albedo (Eq. 9), Torrance-Sparrow (Eqs. 12-14), "
+               "normals, subsurface (Eq. 16), face model package")
+    result = process_to_face_model(session, progress=lambda s: print("    " + s, flush=True),
+                                   map_size=settings.map_size)
     prog.stage("writing the report")
-    report = write_report(out / "report.html", session_path, derivatives, subject, rig)
+    report = write_report(out / "report.html", session, Path(result["output"]))
     prog.stage(f"done: report at {report}")
     return report
-
-
-def _media_truth(media) -> dict:
-    return {k: np.asarray(v).tolist() for k, v in vars(media).items()
-            if isinstance(v, (np.ndarray, float, int, tuple, list))}

@@ -1,8 +1,11 @@
-"""The demo's report: what was captured, what was recovered, against the truth.
+"""The day's report: what was captured, what was recovered, against the truth.
 
-Only the simulator knows the truth, so the comparison lives here, not in
-processing.  Tolerances shown are the foundation's acceptance figures
-(albedo and rho_s within 5 %, m within 10 %).
+Only the simulator knows the truth (``truth/`` beside the session), so the
+comparison lives here, not in processing.  For the head: raw frames with
+their saturation, the HDR merge, albedo, rho_s, m and normal maps seen from
+the most frontal camera, and the per-region table of
+:mod:`dome_sim.demo.truth_compare`.  For the homogeneous sphere: the
+foundation's table (albedo and rho_s within 5 %, m within 10 %).
 """
 
 from __future__ import annotations
@@ -16,6 +19,7 @@ import numpy as np
 from skin_model.hdr import merge_hdr
 from skin_model.io.session import Session
 from dome_sim.demo.png import data_uri, tonemap
+from dome_sim.demo.truth_compare import MIN_VERTICES, TOLERANCES as REGION_TOLERANCES, region_table
 
 TOLERANCES = {"albedo": 0.05, "rho_s": 0.05, "m": 0.10}
 
@@ -42,21 +46,77 @@ def compare(summary: dict, truth: dict) -> list[dict]:
     return rows
 
 
-def _albedo_view(params: dict, cam_doc: dict, size: int) -> np.ndarray:
-    """Splat the per-vertex albedo into a camera's view (nearest vertex per pixel, front-most)."""
+def _vertex_view(params: dict, values: np.ndarray, cam_doc: dict) -> np.ndarray:
+    """Splat per-vertex RGB ``values`` (V, 3) in [0, 1] into a camera's view (front-most vertex per pixel)."""
     K, R, t = (np.asarray(cam_doc[k], float) for k in ("K", "R", "t_mm"))
     v = params["vertices"] @ R.T + t
     uv = v[:, :2] / v[:, 2:3] * np.diag(K)[:2] + K[:2, 2]
     img = np.zeros((cam_doc["height"], cam_doc["width"], 3))
     depth = np.full(img.shape[:2], np.inf)
-    ok = np.all(np.isfinite(params["albedo"]), axis=1)
-    for (u, w), z, a in zip(np.rint(uv[ok]).astype(int), v[ok, 2], params["albedo"][ok]):
-        for du in (-2, -1, 0, 1, 2):          # icosphere vertices are up to ~2 px apart here
+    ok = np.all(np.isfinite(values), axis=1)
+    for (u, w), z, a in zip(np.rint(uv[ok]).astype(int), v[ok, 2], values[ok]):
+        for du in (-2, -1, 0, 1, 2):          # vertices are up to ~2 px apart at the demo's sizes
             for dv in (-2, -1, 0, 1, 2):
                 x, y = u + du, w + dv
                 if 0 <= x < img.shape[1] and 0 <= y < img.shape[0] and z < depth[y, x]:
                     depth[y, x], img[y, x] = z, a
     return (255 * np.clip(img, 0, 1) ** (1 / 2.2)).astype(np.uint8)
+
+
+def _maps(params: dict, cam_doc: dict) -> list[tuple[str, str]]:
+    """(caption, image) of albedo, rho_s, m and the diffuse normals, seen from one camera."""
+    grey = lambda x, hi: np.repeat(np.clip(np.asarray(x, float) / hi, 0, 1)[:, None] ** 2.2, 3, axis=1)   # noqa: E731
+    fitted = params["status"] == 0
+    rho = np.where(fitted, params["rho_s"], np.nan)
+    m = np.where(fitted, params["m"], np.nan)
+    normals = (params["diffuse_normals"] + 1.0) / 2.0
+    views = [("albedo (Eq. 9)", params["albedo"]), ("rho_s, 0..0.8 (Eqs. 12-14)", grey(rho, 0.8)),
+             ("m, 0..0.6", grey(m, 0.6)), ("diffuse normals (x, y, z) -> RGB", normals ** 2.2)]
+    return [(caption, data_uri(_vertex_view(params, v, cam_doc))) for caption, v in views]
+
+
+def _fmt(x, pct: bool = True) -> str:
+    if x is None:
+        return "-"
+    return f"{x:.2%}" if pct else f"{x:.2f}"
+
+
+def _verdict(ok) -> str:
+    if ok is None:
+        return "<td>-</td>"
+    return "<td class='ok'>pass</td>" if ok else "<td class='bad'>FAIL</td>"
+
+
+def _region_html(rows: list[dict]) -> str:
+    t = REGION_TOLERANCES
+    out = []
+    for r in rows:
+        p = r["pass"]
+        st = ", ".join(f"{v:.3f}" for v in r["sigma_tr_true"]) if np.all(np.isfinite(r["sigma_tr_true"])) else "-"
+        out.append(f"<tr><td>{html.escape(r['region'])}</td><td>{r['usable']}/{r['vertices']}</td><td>{r['fitted']}</td>"
+                   f"<td>{_fmt(r['albedo_err'])}</td><td>{_fmt(r['albedo_bias'])}</td>{_verdict(p.get('albedo'))}"
+                   f"<td>{_fmt(r['rho_s_err'])}</td>{_verdict(p.get('rho_s'))}"
+                   f"<td>{_fmt(r['m_err'])}</td>{_verdict(p.get('m'))}"
+                   f"<td>{_fmt(r['normal_deg'], False)}</td>{_verdict(p.get('normal_deg'))}"
+                   f"<td>{st}</td><td>{_fmt(r['sigma_tr_err'])}</td></tr>")
+    not_judged = "".join(f"<li>{html.escape(r['region'])}: {html.escape(r['why_not_judged'])}</li>"
+                         for r in rows if not r["judged"])
+    return f"""<h2>Recovered against true, per face region</h2>
+<table><tr><th>region</th><th>usable / vertices</th><th>fitted</th><th>albedo |err|</th><th>albedo bias</th><th>&le; {t['albedo']:.0%}</th>
+<th>rho_s |err|</th><th>&le; {t['rho_s']:.0%}</th><th>m |err|</th><th>&le; {t['m']:.0%}</th><th>normal (deg)</th><th>&le; {t['normal_deg']:.0f}</th>
+<th>true sigma_tr (mm^-1)</th><th>model sigma_tr |err|</th></tr>{''.join(out)}</table>
+<p>Medians over the region's vertices of each vertex's absolute relative error (albedo: mean over R, G, B;
+rho_s and m: the per-vertex Torrance-Sparrow fit where it converged) and of the angle between the recovered
+diffuse normal and the head's true smooth normal; the face model's sigma_tr is spatially uniform (Sec. 5.4),
+compared with the region's median true sigma_tr (worst channel). Regions with fewer than {MIN_VERTICES} usable
+vertices are not judged{':' if not_judged else '.'}</p>{'<ul>' + not_judged + '</ul>' if not_judged else ''}
+<p>Tolerances and the noise behind them: see <code>dome_sim.demo.truth_compare</code> (about 1 % of the albedo
+error is shot noise and the Eq. 9 minimum's low bias; the rho_s and m fits rest on the few samples near a highlight).</p>"""
+
+
+def _frontal_camera(rig_truth: dict) -> str:
+    cams = rig_truth["cameras"]
+    return max(cams, key=lambda c: c["position_mm"][2] / np.linalg.norm(c["position_mm"]))["name"]
 
 
 def _row_html(r: dict) -> str:
@@ -105,14 +165,20 @@ Eq. 7, subsurface parameters and provenance as JSON) is in <code>{html.escape(st
 <code>skin_model.model.read_face_model</code> reads it.</p>"""
 
 
-def write_report(path: Path, session_path: Path, derivatives: Path, subject, rig) -> Path:
+def write_report(path: Path, session_path: Path, derivatives: Path) -> Path:
+    """The report of one processed session (``derivatives`` is its run folder) against its truth."""
+    session_path, derivatives = Path(session_path), Path(derivatives)
     summary = json.loads((derivatives / "summary.json").read_text())
-    rows = compare(summary, subject.truth())
-    (derivatives / "truth_comparison.json").write_text(json.dumps(rows, indent=2, default=bool))
+    truth = json.loads((session_path / "truth" / "ground_truth.json").read_text())
+    subject = truth["subject"]
     session = Session.open(session_path)
+    cams_doc = {c["name"]: {**c, "saturation": (1 << c["bit_depth"]) - 1} for c in truth["rig"]["cameras"]}
+    geometry = {c["name"]: c for c in json.loads((session_path / session.manifest["calibration"]["folder"]
+                                                   / "cameras.json").read_text())["cameras"]}
+    front = _frontal_camera(truth["rig"])
+    shown = [front] + [c for c in session.cameras if c != front][:: max(1, len(session.cameras) // 3)][:3]
     images = []
-    cams_doc = {c["name"]: c for c in rig.cameras_json()["cameras"]}
-    for cam in session.cameras:
+    for cam in shown:
         led = session.leds[len(session.leds) // 3]
         frames, exposures_s = session.exposure_stack(cam, led)
         black, sat = cams_doc[cam]["black_level"], cams_doc[cam]["saturation"]
@@ -122,30 +188,42 @@ def write_report(path: Path, session_path: Path, derivatives: Path, subject, rig
         hdr = merge_hdr(frames, exposures_s, black, sat)
         images.append((cam, led, data_uri(sat_overlay), data_uri(tonemap(hdr))))
     params = dict(np.load(derivatives / "vertex_params.npz"))
-    albedo_img = data_uri(_albedo_view(params, cams_doc[session.cameras[0]], rig.cameras[0].width))
-    ok_all = all(r["pass"] for r in rows if r["pass"] is not None)
-    table = "\n".join(_row_html(r) for r in rows)
+    sub_path = derivatives / "subsurface.json"
+    sigma_tr_model = json.loads(sub_path.read_text())["sigma_tr"] if sub_path.exists() else None
+    if subject["kind"] == "face":
+        names = {int(k): v for k, v in subject["regions"].items()}
+        rows = region_table(params, session_path / "truth" / subject.get("truth_folder", "face"), names,
+                            sigma_tr_model)
+        (derivatives / "truth_comparison.json").write_text(json.dumps(rows, indent=2, default=bool))
+        judged = [v for r in rows if r["judged"] and r["region"] != "all" for v in r["pass"].values() if v is not None]
+        ok_all = all(judged)
+        table = _region_html(rows)
+    else:
+        rows = compare(summary, subject)
+        (derivatives / "truth_comparison.json").write_text(json.dumps(rows, indent=2, default=bool))
+        ok_all = all(r["pass"] for r in rows if r["pass"] is not None)
+        table = ("<h2>Recovered against true parameters</h2><table><tr><th>quantity</th><th>true</th>"
+                 "<th>recovered</th><th>error</th><th>tolerance</th><th></th></tr>"
+                 + "\n".join(_row_html(r) for r in rows) + "</table>")
     figs = "\n".join(
         f"<figure><img src='{raw}' width=240><img src='{hdr}' width=240><figcaption>{cam}, LED {led}: "
         f"long exposure raw (saturated pixels red) and merged HDR</figcaption></figure>"
         for cam, led, raw, hdr in images)
+    maps = "\n".join(f"<figure><img src='{img}' width=240><figcaption>{html.escape(c)}, seen from {front}"
+                      f"</figcaption></figure>" for c, img in _maps(params, geometry[front]))
     t = summary["timings_s"]
     doc = f"""<!doctype html><html><head><meta charset="utf-8"><title>facedome demo report</title>
-<style>body{{font-family:sans-serif;max-width:1000px;margin:2em auto}} td,th{{padding:4px 10px;text-align:right}}
+<style>body{{font-family:sans-serif;max-width:1200px;margin:2em auto}} td,th{{padding:4px 8px;text-align:right}}
 td:first-child{{text-align:left}} .ok{{color:#070}} .bad{{color:#b00;font-weight:bold}} figure{{display:inline-block}}</style>
-</head><body><h1>facedome demo: simulated capture to fitted model</h1>
+</head><body><h1>facedome demo: a simulated {html.escape(subject['kind'])} captured, processed and checked</h1>
 <p>Verdict: <b class="{'ok' if ok_all else 'bad'}">{'all recovered parameters within tolerance' if ok_all else 'some parameters outside tolerance'}</b></p>
 <p>Session <code>{html.escape(str(session_path))}</code>: {len(session.cameras)} cameras, {len(session.leds)} LEDs,
 {len(session.steps)} controller steps. {summary['usable_vertices']} of {summary['vertices']} vertices usable,
 median {summary['samples_per_vertex_median']:.0f} BRDF samples per lumitexel.</p>
-<h2>Recovered against true parameters</h2>
-<table><tr><th>quantity</th><th>true</th><th>recovered</th><th>error</th><th>tolerance</th><th></th></tr>{table}</table>
-<p>Albedo is the median over vertices of Eq. 9's stable minimum; rho_s and m come from the spatially uniform
-Torrance-Sparrow fit of Eq. 14 over all lumitexels (the per-vertex fits are shown for reference: a single vertex
-sees few highlights with {len(session.leds)} LEDs).</p>
+{table}
 <h2>Images</h2>{figs}
-<figure><img src="{albedo_img}" width=240><figcaption>recovered per-vertex albedo, seen from {session.cameras[0]}</figcaption></figure>
-{_subsurface_html(derivatives, json.loads((session_path / "truth" / "ground_truth.json").read_text()))}
+<h2>Maps</h2>{maps}
+{_subsurface_html(derivatives, truth)}
 <h2>Timings</h2><p>lumitexels {t['lumitexels_s']:.2f} s, albedo {t['albedo_s']:.2f} s, BRDF fits {t['brdf_s']:.2f} s,
 processing total {t['total_s']:.2f} s.</p>
 </body></html>"""

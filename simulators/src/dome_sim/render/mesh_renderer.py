@@ -47,7 +47,7 @@ PROFILE_WIDTHS_LD = (0.5, 1.5)          # Gaussian sigmas in units of l_d = 1 / 
 PROFILE_WEIGHTS = (0.6, 0.4)
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _rasterize(sx, sy, sz, faces, height, width, zbuf, tri, b1, b2):
     """Z-buffered rasterisation of screen-space vertices; fills ``tri`` (-1 = empty) and barycentrics."""
     count = 0
@@ -83,7 +83,7 @@ def _rasterize(sx, sy, sz, faces, height, width, zbuf, tri, b1, b2):
     return count
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _shadow_lookup(p, R, centre, focal, cx, cy, zmap, bias_mm, vis):
     """Fraction (N,) of a 3 x 3 texel neighbourhood of the shadow map that sees each point."""
     size = zmap.shape[0]
@@ -103,7 +103,7 @@ def _shadow_lookup(p, R, centre, focal, cx, cy, zmap, bias_mm, vis):
         vis[i] = lit / 9.0
 
 
-@nb.njit(cache=True)
+@nb.njit(cache=True, nogil=True)
 def _fresnel(cos_i, eta):
     cos_i = min(max(cos_i, 0.0), 1.0)
     cos_t = math.sqrt(max(0.0, 1.0 - (1.0 - cos_i * cos_i) / (eta * eta)))
@@ -112,7 +112,7 @@ def _fresnel(cos_i, eta):
     return 0.5 * (r_s * r_s + r_p * r_p)
 
 
-@nb.njit(parallel=True, cache=True)
+@nb.njit(parallel=True, cache=True, nogil=True)
 def _shade(p, n, nm, wo, albedo, rho_s, m, eta, led, aim, axis_u, axis_v, exponent, asym, i0,
            vis, e_diffuse, use_e_diffuse, specular, lambert, out):
     """Radiance (N, 3) of each G-buffer pixel under one LED (see the module docstring)."""
@@ -211,6 +211,7 @@ class MeshRenderer:
         self.stats: Counter = Counter()
         self._gbuf: OrderedDict = OrderedDict()
         self._shadow: OrderedDict = OrderedDict()
+        self._grid: OrderedDict = OrderedDict()      # per-LED texture-space irradiance, shared by the cameras
         self._form_factors = None
 
     def _time(self, t_s):
@@ -348,7 +349,7 @@ class MeshRenderer:
         s, c = self.subject, int(channel)
         texture = bool(self.effects & {"subsurface", "interreflection"})
         if texture:
-            grid = self.diffuse_irradiance_grid(c, t_s)
+            grid = self._cached(self._grid, (c, self._time(t_s)), lambda: self.diffuse_irradiance_grid(c, t_s), 2)
             rows, cols = s.grid_shape
             coords = [g.uv[:, 1] * (rows - 1), g.uv[:, 0] * (cols - 1)]
             e_diff = np.stack([map_coordinates(grid[..., k], coords, order=1, mode="nearest") for k in range(3)], -1)

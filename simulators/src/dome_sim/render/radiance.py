@@ -52,3 +52,10 @@ class RadianceCache:
         if key not in self._images:
             self._images[key] = render_led(self.scene, cam, self.rig.led(channel))
         return self._images[key]
+
+
+def radiance_source(scene, rig):
+    """What the cameras read radiance images from: a mesh scene's own cache (it renders ahead,
+    :mod:`dome_sim.render.face_scene`), else a :class:`RadianceCache` of the analytic scene."""
+    make = getattr(scene, "radiance_cache", None)
+    return make(rig) if make is not None else RadianceCache(scene, rig)

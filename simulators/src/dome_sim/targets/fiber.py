@@ -21,16 +21,17 @@ import numpy as np
 from dome_calibration.fiber_head import core_averaged_profile
 from dome_sim.sensor_head import SensorHeadSim
 from dome_sim.sensor_head.reference import SimReferenceHead
+from dome_sim.sim_rig import FIBER_HEAD
 
 PHANTOM_PHOTONS = 300_000         # Monte Carlo photons per channel and phantom (cached on disk)
 
 
 class SimFiberRig:
-    def __init__(self, seed: int = 0, noise: bool = True, radius_error_mm: float = 0.03,
+    def __init__(self, seed: int = 0, noise: bool = True, radius_error_mm: float = FIBER_HEAD["radius_error_mm"],
                  n_photons: int = PHANTOM_PHOTONS, sim: SensorHeadSim | None = None):
         self.sim = sim if sim is not None else SensorHeadSim(
-            rng=seed, noiseless=not noise, radius_error_mm=radius_error_mm, spot_jitter_px=0.3,
-            n_photons=n_photons)
+            rng=seed, noiseless=not noise, radius_error_mm=radius_error_mm,
+            spot_jitter_px=FIBER_HEAD["spot_jitter_px"], n_photons=n_photons)
         self.sim.head.source_off()
         self.ref = SimReferenceHead(self.sim, rng=seed)
         self.design = self.ref.design

@@ -4,7 +4,11 @@ A target is a Lambertian plane at a known pose (``dome_calibration.targets.Targe
 with an albedo that may vary over its face (a texture).  Radiance seen by a
 pixel is the albedo over pi times the irradiance, averaged over an s x s grid
 of sub-pixel rays (the pixel's area, so edges are anti-aliased as a real lens
-and sensor would):
+and sensor would).  Under the uniform work light the printed ChArUco board
+is instead integrated exactly over each pixel's footprint on the board (its
+bounding box in board coordinates) with a summed-area table of the print
+(:meth:`CharucoScene.box_albedo`): four table look-ups a pixel instead of
+s x s samples, and no aliasing of the marker edges:
 
     L = rho(x) / pi * E(x),  E = I_led(w) cos(theta_i) / d^2   (LED light)
                              E = E_work                        (the work light, uniform)
@@ -34,6 +38,7 @@ from dome_sim.rig import CameraSpec
 
 BOARD_WHITE, BOARD_BLACK = 0.85, 0.04
 TEXTURE_PX_PER_MM = 8.0
+_SUMMED_AREA: dict = {}
 
 
 def plane_homography(cam: CameraSpec, where: TargetPose) -> np.ndarray:
@@ -42,6 +47,14 @@ def plane_homography(cam: CameraSpec, where: TargetPose) -> np.ndarray:
     C = np.asarray(cam.position_mm, float)
     ex, ey = where.R[:, 0], where.R[:, 1]
     return K @ R @ np.column_stack([ex, ey, np.asarray(where.centre_mm, float) - C])
+
+
+def pixel_corner_coords(cam: CameraSpec, where: TargetPose) -> np.ndarray:
+    """Target-frame points (H+1, W+1, 2) of the pixel corners (pixel centres are integers)."""
+    Hinv = np.linalg.inv(plane_homography(cam, where))
+    u, v = np.meshgrid(np.arange(cam.width + 1, dtype=float) - 0.5, np.arange(cam.height + 1, dtype=float) - 0.5)
+    q = np.stack([u, v, np.ones_like(u)], -1) @ Hinv.T
+    return q[..., :2] / q[..., 2:3]
 
 
 def subpixel_target_coords(cam: CameraSpec, where: TargetPose, s: int) -> np.ndarray:
@@ -98,6 +111,36 @@ class CharucoScene(FlatScene):
         img = self.spec.board().generateImage(size, marginSize=0, borderBits=1).astype(float) / 255.0
         return BOARD_BLACK + (BOARD_WHITE - BOARD_BLACK) * img
 
+    @property
+    def _summed_area(self) -> np.ndarray:
+        """Summed-area table (rows + 3, cols + 3) of the print padded by one texel of nothing (albedo 0);
+        one per board design, shared by every placement."""
+        key = repr(self.spec)
+        if key not in _SUMMED_AREA:
+            padded = np.pad(self.texture, 1)
+            _SUMMED_AREA[key] = np.pad(np.cumsum(np.cumsum(padded, axis=0), axis=1), ((1, 0), (1, 0)))
+        return _SUMMED_AREA[key]
+
+    def box_albedo(self, corners_xy: np.ndarray) -> np.ndarray:
+        """Mean albedo (H, W, 3) over each pixel's footprint; ``corners_xy`` (H+1, W+1, 2) are the
+        board-frame points of the pixel corners.  Off the board counts as albedo 0 (nothing)."""
+        w, h = self.spec.size_mm
+        col = (corners_xy[..., 0] + w / 2) * TEXTURE_PX_PER_MM + 1.0        # texel k spans [k, k+1)
+        row = (h / 2 - corners_xy[..., 1]) * TEXTURE_PX_PER_MM + 1.0
+        quad = lambda a: np.stack([a[:-1, :-1], a[:-1, 1:], a[1:, :-1], a[1:, 1:]])   # noqa: E731
+        sat = self._summed_area
+        rmax_all, cmax_all = sat.shape[0] - 1, sat.shape[1] - 1
+        r0, r1 = np.clip(quad(row).min(0), 0, rmax_all), np.clip(quad(row).max(0), 0, rmax_all)
+        c0, c1 = np.clip(quad(col).min(0), 0, cmax_all), np.clip(quad(col).max(0), 0, cmax_all)
+        area = (quad(row).max(0) - quad(row).min(0)) * (quad(col).max(0) - quad(col).min(0))
+
+        def F(r, c):      # the table is exact at texel corners and bilinear between them
+            return map_coordinates(sat, [r.ravel(), c.ravel()], order=1, mode="nearest").reshape(r.shape)
+
+        total = F(r1, c1) - F(r0, c1) - F(r1, c0) + F(r0, c0)
+        rho = total / np.maximum(area, 1e-12)
+        return np.repeat(rho[..., None], 3, axis=-1)
+
     def _albedo_inside(self, xy: np.ndarray) -> np.ndarray:
         w, h = self.spec.size_mm
         col = (xy[:, 0] + w / 2) * TEXTURE_PX_PER_MM - 0.5
@@ -137,6 +180,8 @@ def render_flat(scene: FlatScene, cam: CameraSpec, light, supersample: int = 1, 
     n_sub = supersample * supersample
     if where.normal @ (C - np.asarray(where.centre_mm, float)) <= 0:
         return np.zeros((cam.height, cam.width, 3))
+    if light[0] == "work" and hasattr(scene, "box_albedo"):
+        return scene.box_albedo(pixel_corner_coords(cam, where)) / np.pi * np.asarray(light[1], float)
     key = (cam.name, supersample)
     if cache is not None and key in cache:
         rho, ok, p = cache[key]

@@ -25,9 +25,10 @@ import numpy as np
 
 from dome_calibration.rig import CameraUnavailable, RigDesign
 from dome_calibration.targets import TargetPose
-from dome_sim.geodesic import CAMERA_LAYOUT_DEG, direction_from_angles, paper_rig, select_led_directions
+from dome_sim.geodesic import CAMERA_LAYOUT_DEG, direction_from_angles, select_led_directions
 from dome_sim.leds import LedModel
 from dome_sim.sensor import SensorModel
+from dome_sim.sim_rig import SIM_RIG, paper_sim_rig
 from dome_sim.targets.fiber import SimFiberRig
 from dome_sim.targets.planar import CharucoScene, ChartScene, FlatScene, render_flat
 
@@ -37,7 +38,7 @@ SUPERSAMPLE = {"charuco": 3, "chart": 2, "fluorilon": 1}
 
 
 class SimCalibrationRig:
-    """A paper-layout dome (:func:`dome_sim.geodesic.paper_rig`) for the calibration.
+    """The simulated dome (:func:`dome_sim.sim_rig.paper_sim_rig`, the capture's rig too) for the calibration.
 
     Parameters
     ----------
@@ -48,10 +49,11 @@ class SimCalibrationRig:
     dimmed : dict, channel -> factor, LEDs dimmed on this day
     """
 
-    def __init__(self, size_px: int = 320, n_leds: int = 40, seed: int = 3, day: float = 0.0,
+    def __init__(self, size_px: int = SIM_RIG["size_px"], n_leds: int = SIM_RIG["n_leds"],
+                 seed: int = SIM_RIG["seed"], day: float = 0.0,
                  dimmed: dict | None = None, missing_cameras=(), target_offset_mm=(0.0, 0.0, 0.0),
                  overexpose: float = 1.0, noise: bool = True, fiber: bool = True):
-        self.rig = paper_rig(seed=seed, size_px=size_px, n_leds=n_leds)
+        self.rig = paper_sim_rig(seed=seed, size_px=size_px, n_leds=n_leds)
         self.leds = LedModel.from_rig(self.rig, seed=seed)
         for ch, factor in (dimmed or {}).items():
             self.leds = self.leds.with_dimmed(int(ch), factor, from_day=0.0)
