@@ -6,7 +6,7 @@ simulators' head through the native firmware: every stored frame must be
 what an independent rendering of the head under the LED that the ledger
 names, exposed for the ledger's trigger width, gives through the
 calibration rig's sensor model; the truth and the scanner's mesh are beside
-the session, and ``session.json`` records the scan.
+the session, and the ledger's scan note names the scan.
 """
 
 from __future__ import annotations
@@ -21,6 +21,7 @@ import zarr
 from dome_host.catalog import Catalog
 from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.store.session_store import read_ledger
+from dome_formats.ledger import read_ledger as read_ledger_of
 from dome_sim.leds import LedModel
 from dome_sim.render.face_scene import CAPTURE_EFFECTS, FaceScene
 from dome_sim.render.mesh_renderer import MeshRenderer
@@ -49,8 +50,9 @@ def test_a_face_is_captured_under_the_leds_the_trace_lit(tmp_path):
     assert len(truth["rig"]["leds"]) == 150 and len(truth["rig"]["cameras"]) == 16
     for name in ("mesh.npz", "vertex_truth.npz", "maps.npz", "subject.json"):
         assert (session / "truth" / "face" / name).exists(), name
-    manifest = json.loads((session / "session.json").read_text())
-    scan = read_mesh(session / manifest["scan"])
+    scan_note = read_ledger_of(session).scan()       # the scan note the capture appended
+    assert scan_note is not None, "the capture recorded no scan"
+    scan = read_mesh(session / scan_note)
     # the scanner's mesh, defects and all: not the clean mesh the cameras saw
     clean = np.load(session / "truth" / "face" / "mesh.npz")
     assert len(scan.faces) == len(clean["scan_faces"]) != len(clean["faces"])

@@ -66,7 +66,9 @@ def test_global_options_go_before_or_after_the_noun(tmp_path, capsys, argv):
 def test_store_before_a_noun_that_has_none_is_refused(tmp_path, capsys):
     code, doc, _ = dome(capsys, "--json", "--store", tmp_path, "bench", "hdr", "--help")
     assert code == 0                     # --help wins, as argparse does
-    code, doc, err = dome(capsys, "--json", "--store", tmp_path, "process", tmp_path)
+    # `dome fiber` works on a session folder, never on a store
+    code, doc, err = dome(capsys, "--json", "--store", tmp_path, "fiber", "measure", "--sim", "--site", "forehead",
+                          "--session", tmp_path)
     assert code == EXIT_USAGE and "no store" in doc["error"]
 
 

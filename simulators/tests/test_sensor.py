@@ -94,3 +94,36 @@ def test_truth_export(tmp_path):
     assert meta["bayer"] == "RGGB" and meta["saturation"] == 4095
     assert maps["response_lut"].shape == (4096,) and maps["vignetting_map"].shape == (48, 64)
     np.testing.assert_allclose(maps["crosstalk"].sum(axis=1), 1.0)
+
+
+@pytest.mark.parametrize("shape", [(6, 8), (7, 9), (48, 64), (1, 5)])
+def test_the_compiled_demosaic_is_the_scipy_bilinear_demosaic(shape):
+    """The kernel of ``sensor_kernels`` against the NumPy/SciPy reference, odd sizes and borders too."""
+    from dome_sim.sensor_kernels import demosaic_rggb
+    raw = np.random.default_rng(3).integers(0, 4096, shape).astype(np.uint16)
+    expect = np.clip(np.rint(demosaic_bilinear(raw)), 0, 4095).astype(np.uint16)
+    np.testing.assert_array_equal(demosaic_rggb(raw, 4095.0), expect)
+
+
+def test_the_noise_free_chain_is_the_documented_formula():
+    """Dark current, full well, response, black level and ADC rounding, pixel by pixel."""
+    s = sensor(bayer=False, vignetting=False, noise=False)
+    sig = np.linspace(-50.0, 1.3 * s.full_well_counts, 48 * 64 * 3).reshape(48, 64, 3)
+    raw = s.expose_signal(sig, 0.01)
+    lin = np.clip(sig + s.dark_counts_per_s * 0.01, 0, s.full_well_counts)
+    expect = np.clip(np.rint(s.response(lin) + s.black_level), 0, s.saturation)
+    np.testing.assert_array_equal(raw, expect)
+
+
+@pytest.mark.parametrize("level", [5.0, 200.0, 250.0, 2000.0])
+def test_shot_noise_has_poisson_mean_and_variance_either_side_of_the_gaussian_switch(level):
+    """Below GAUSSIAN_SHOT_E / e_per_count = 250 counts the draw is Poisson, above a rounded Gaussian;
+    both must give mean = level and variance = level / e_per_count (+ read noise and ADC)."""
+    s = sensor(bayer=False, vignetting=False, nonlinear=False)
+    rng = np.random.default_rng(5)
+    sig = np.full((200, 200, 3), level)
+    raw = np.concatenate([s.expose_signal(sig, 0.0, rng).astype(float).ravel() for _ in range(2)])
+    var = (level / s.electrons_per_count + s.read_noise_counts**2 + 1 / 12)
+    # 240,000 samples: the sample mean's sd is sqrt(var / n) < 0.06 counts, the variance's ~0.3 %
+    assert raw.mean() - s.black_level == pytest.approx(level, abs=0.1)
+    assert raw.var() == pytest.approx(var, rel=0.03)

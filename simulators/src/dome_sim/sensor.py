@@ -34,6 +34,9 @@ import numpy as np
 from scipy.ndimage import convolve
 
 from dome_sim.rig import CameraSpec
+from dome_sim.sensor_kernels import demosaic_rggb, expose_pixels
+
+_NO_RNG = np.random.default_rng(0)      # a typed placeholder for the kernel when there is no noise
 
 
 @lru_cache(maxsize=8)
@@ -172,22 +175,15 @@ class SensorModel:
                       rng: np.random.Generator | None = None) -> np.ndarray:
         """Raw frame from the light's linear counts above black (``signal_rate`` x seconds of light):
         dark current, shot noise, full well, response, read noise, ADC and the optional demosaic."""
-        s = signal_counts + self.dark_counts_per_s * exposure_s
-        full_e = self.full_well_counts * self.electrons_per_count
-        if self.noise:
-            if rng is None:
-                raise ValueError("noise is on: pass an rng (numpy Generator) to expose()")
-            e = np.minimum(rng.poisson(np.clip(s, 0.0, 4.0 * self.full_well_counts) * self.electrons_per_count),
-                           full_e)
-            s = e / self.electrons_per_count
-        else:
-            s = np.clip(s, 0.0, self.full_well_counts)
-        y = self.response(s) + self.black_level
-        if self.noise:
-            y = y + rng.normal(0.0, self.read_noise_counts, y.shape)
-        raw = np.clip(np.rint(y), 0, self.saturation).astype(np.uint16)
+        if self.noise and rng is None:
+            raise ValueError("noise is on: pass an rng (numpy Generator) to expose()")
+        c1, c2 = self.response_c
+        raw = expose_pixels(np.ascontiguousarray(signal_counts, dtype=float), self.dark_counts_per_s * exposure_s,
+                            float(self.electrons_per_count), float(self.full_well_counts), float(c1), float(c2),
+                            bool(self.nonlinear), float(self.black_level), float(self.read_noise_counts),
+                            float(self.saturation), bool(self.noise), rng if rng is not None else _NO_RNG)
         if self.bayer and self.demosaic:
-            return np.clip(np.rint(demosaic_bilinear(raw)), 0, self.saturation).astype(np.uint16)
+            return demosaic_rggb(raw, float(self.saturation))
         return raw
 
     def response_lut(self) -> np.ndarray:
