@@ -26,6 +26,7 @@ from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
 from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.session.resume import missing_frames, prepare_session, stored_frames
+from dome_host.session.subject_at_capture import SubjectAtCapture
 from dome_host.session.validate import validate_session
 from dome_sim.dome import SimulatedDome
 from dome_sim.render.scenes import SphereSubject
@@ -51,7 +52,9 @@ def captured(tmp_path_factory) -> Path:
     Catalog(store).add_calibration("cal", dt.datetime.now(dt.timezone.utc).isoformat(), 24.0, "calibration/x")
     with SimulatedDome(rig, SphereSubject(), tmp / "rig", noise=False) as dome:
         job = CaptureJob(store, CaptureRequest(subject="S0005", exposures_us=(3_000, 9_000),
-                                               frame_period_us=PERIOD_US))
+                                               frame_period_us=PERIOD_US,
+                                               subject_at_capture=SubjectAtCapture(
+                                                   condition="sweaty", age_years=41, skin_type=4)))
         summary = job.run(Handle(dome, rig))
     assert summary["status"] == "complete", summary
     return Path(summary["session"])
@@ -61,6 +64,10 @@ def test_a_captured_sessions_documents_validate_against_the_checked_in_schema(ca
     schema = json.loads(SCHEMA_PATH.read_text())
     manifest = json.loads((captured / "session.json").read_text())
     assert check(manifest, {"$ref": schema["x-files"]["session.json"]}, schema) == []
+    assert manifest["subject_at_capture"] == {"condition": "sweaty", "age_years": 41, "gender": None,
+                                              "skin_type": 4}
+    bad = {**manifest, "subject_at_capture": {**manifest["subject_at_capture"], "condition": "wet"}}
+    assert check(bad, {"$ref": schema["x-files"]["session.json"]}, schema)    # not in the vocabulary
     lines = [json.loads(x) for x in (captured / "events.jsonl").read_text().splitlines()]
     line_schema = {"$ref": schema["x-files"]["events.jsonl"]}
     for number, line in enumerate(lines, start=1):

@@ -69,6 +69,16 @@ MALFORMED = {
     "override reason with a newline": {**OK, "allow_stale_calibration": "ok\nforged log line"},
     "resume blank": {"resume": " "},
     "resume with a plan": {"resume": "0123abcd", "exposures_us": [4000]},
+    "resume with a condition": {"resume": "0123abcd", "condition": "cold"},
+    "condition unknown": {**OK, "condition": "wet"},
+    "age negative": {**OK, "age_years": -1},
+    "age past the bound": {**OK, "age_years": 131},
+    "age fractional": {**OK, "age_years": 34.5},
+    "age a string": {**OK, "age_years": "34"},
+    "gender unknown": {**OK, "gender": "x"},
+    "skin type VII": {**OK, "skin_type": 7},
+    "skin type zero": {**OK, "skin_type": 0},
+    "skin type a numeral string": {**OK, "skin_type": "III"},
     "body an array": [OK],
     "body a string": "S0001",
     "body null": None,
@@ -132,6 +142,19 @@ def test_the_bounds_in_the_openapi_document_are_the_firmware_s(daemon):
     assert schema["exposures_us"]["maxItems"] == MAX_STEPS
     assert schema["frame_period_us"]["minimum"] == CONSTANTS["min_period_us"]
     assert schema["leds"]["anyOf"][0]["items"]["maximum"] == N_LEDS - 1
+
+
+def test_the_subject_facts_reach_the_capture_request_with_the_declared_vocabulary(daemon):
+    from dome_formats.subject import CONDITIONS
+    from dome_host.daemon.models import CaptureBody
+    from dome_host.session.subject_at_capture import SubjectAtCapture
+
+    schema = daemon[0].get("/openapi.json").json()["components"]["schemas"]["CaptureBody"]["properties"]
+    assert schema["condition"]["anyOf"][0]["enum"] == list(CONDITIONS)
+    assert schema["skin_type"]["anyOf"][0]["maximum"] == 6
+    body = CaptureBody(subject="S0001", condition="makeup", age_years=27, gender="F", skin_type=2)
+    assert body.to_request().subject_at_capture == SubjectAtCapture("makeup", 27, "F", 2)
+    assert CaptureBody(subject="S0001").to_request().subject_at_capture is None
 
 
 @pytest.mark.slow

@@ -43,10 +43,13 @@ def test_capture_refuses_a_stale_calibration_and_records_an_override(tmp_path, c
     assert code == EXIT_DATA and "validity window" in doc["error"]
     assert not list(store.glob("sub-*"))                          # nothing was captured
     code, doc = dome(capsys, "capture", "run", "--store", store, "--subject", "S0010", *RIG,
-                     "--frame-period-us", 50000, "--allow-stale-calibration", "target being recoated")
+                     "--frame-period-us", 50000, "--allow-stale-calibration", "target being recoated",
+                     "--condition", "cold", "--age", 34, "--gender", "f", "--skin-type", "III")
     assert code == 0 and doc["status"] == "complete" and doc["frames"] == 24
     manifest = json.loads((Path(doc["session"]) / "session.json").read_text())
     assert manifest["calibration"]["override"]["reason"] == "target being recoated"
+    assert manifest["subject_at_capture"] == {"condition": "cold", "age_years": 34, "gender": "F",
+                                              "skin_type": 3}
     code, listing = dome(capsys, "session", "list", "--store", store)
     assert code == 0
     [row] = listing["sessions"]
@@ -55,6 +58,21 @@ def test_capture_refuses_a_stale_calibration_and_records_an_override(tmp_path, c
     assert code == 0 and shown["missing"] == 0
     code, report = dome(capsys, "session", "validate", "--store", store, row["uid"][:8])
     assert code == 0 and report["ok"] and report["stored"] == 24
+
+
+@pytest.mark.parametrize("flag, value, said", [("--condition", "wet", "condition 'wet'"),
+                                               ("--age", "thirty", "--age 'thirty'"),
+                                               ("--age", "200", "age 200"),
+                                               ("--gender", "x", "gender 'x'"),
+                                               ("--skin-type", "VII", "skin type 'VII'")])
+def test_capture_refuses_a_bad_subject_fact_before_anything_is_captured(tmp_path, capsys, flag, value,
+                                                                        said):
+    code = main(["--json", "capture", "run", "--store", str(tmp_path), "--subject", "S0010", *RIG,
+                 flag, value])
+    out, err = capsys.readouterr()
+    assert code == EXIT_USAGE and said in json.loads(out.strip().splitlines()[-1])["error"], out
+    assert "nothing was captured" in err
+    assert not list(tmp_path.glob("sub-*"))
 
 
 @pytest.mark.slow

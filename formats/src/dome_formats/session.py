@@ -24,6 +24,7 @@ from __future__ import annotations
 from enum import Enum
 
 from dome_formats.declare import Document, Field, OneOf
+from dome_formats.subject import AGE_MAX_YEARS, CONDITIONS, GENDERS, SKIN_TYPES
 
 # ---- the layout of a session folder
 
@@ -126,6 +127,18 @@ CAPTURE_COUNTS = Document("capture_counts", "What a run stored", (
     Field("wall_s", "number", "this run's capture time", unit="s", nullable=True),
 ))
 
+SUBJECT_AT_CAPTURE = Document("subject_at_capture", "What the operator recorded of the subject at "
+                              "capture (pseudonymous: never a name)", (
+    Field("condition", "string", "the skin's external condition (Weyrich 2006, Sec. 7); null: not "
+                                 "recorded, which the reflectance database reads as normal",
+          enum=CONDITIONS, nullable=True),
+    Field("age_years", "integer", f"age in whole years (0-{AGE_MAX_YEARS})", unit="year",
+          nullable=True),
+    Field("gender", "string", "gender as the study counts it", enum=GENDERS, nullable=True),
+    Field("skin_type", "integer", "Fitzpatrick skin type, 1-6 for I-VI", enum=SKIN_TYPES,
+          nullable=True),
+))
+
 MANIFEST = Document("manifest", f"{MANIFEST_FILE}: the session's manifest, written once", (
     Field("uid", "string", "the session's uid (UUID 4)"),
     Field("time", "string", "creation time (ISO 8601, UTC)"),
@@ -144,6 +157,9 @@ MANIFEST = Document("manifest", f"{MANIFEST_FILE}: the session's manifest, writt
     Field("capture", "object", "sessions older than the stop document only: the final counts",
           of=CAPTURE_COUNTS, required=False),
     Field("scan", "string", "sessions older than the scan note only: the mesh, relative to the session",
+          required=False),
+    Field("subject_at_capture", "object", "the subject's condition, age, gender and skin type, when "
+                                          "the capture was given any", of=SUBJECT_AT_CAPTURE,
           required=False),
 ))
 

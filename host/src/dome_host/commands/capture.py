@@ -18,6 +18,8 @@ from dome_host.commands.options import add_store_argument
 from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
 from dome_host.session.abort import abort_capture
 from dome_host.session.job import CaptureJob, CaptureRequest
+from dome_host.session.subject_at_capture import from_options
+from dome_formats.subject import CONDITIONS
 from dome_host.pseudonym import validate_pseudonym
 
 
@@ -44,6 +46,13 @@ def register(nouns) -> None:
     run.add_argument("--max-repair-passes", type=int, default=2)
     run.add_argument("--allow-stale-calibration", metavar="REASON", default=None,
                      help="capture on an out-of-date calibration; the reason is recorded")
+    recorded = run.add_argument_group("the subject at capture (optional; kept in the session "
+                                      "manifest; never a name)")
+    recorded.add_argument("--condition", metavar="CONDITION",
+                          help=f"the skin's external condition: {', '.join(CONDITIONS)}")
+    recorded.add_argument("--age", metavar="YEARS", help="age in whole years")
+    recorded.add_argument("--gender", metavar="F|M", help="F or M (either case)")
+    recorded.add_argument("--skin-type", metavar="TYPE", help="Fitzpatrick skin type, I-VI or 1-6")
     run.set_defaults(handler=capture_run)
     abort = verbs.add_parser("abort", help="stop the running capture (every LED off, frames kept)")
     add_store_argument(abort)
@@ -96,10 +105,12 @@ def run_job(args, request: CaptureRequest) -> dict:
 
 def capture_run(args) -> dict:
     validate_pseudonym(args.subject)          # before any rig is opened or light lit
+    recorded = from_options(args.condition, args.age, args.gender, args.skin_type)
     request = CaptureRequest(subject=args.subject, exposures_us=args.exposures_us, order=args.order,
                              frame_period_us=args.frame_period_us, leds=args.leds,
                              operator=args.operator, max_repair_passes=args.max_repair_passes,
-                             allow_stale_calibration=args.allow_stale_calibration)
+                             allow_stale_calibration=args.allow_stale_calibration,
+                             subject_at_capture=recorded)
     return run_job(args, request)
 
 

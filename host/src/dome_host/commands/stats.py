@@ -1,8 +1,9 @@
 """``dome stats build|report|query``: the reflectance database and Section 7's analysis.
 
-``build`` collects every processed subject of a store (the newest face model
-of each subject's sessions, its region map, the catalog's pseudonymous
-demographics and the session's external condition) into a database folder;
+``build`` collects every processed subject of a store into a database folder
+(:mod:`dome_host.store.reflectance_database`: the newest face model of each
+subject, its region map, and the condition, age, gender and skin type its
+session recorded at capture, else the catalog's);
 ``report`` writes Tables 1-2 and Figs. 14-16 of Weyrich 2006 from it;
 ``query`` answers what the paper's applet did: the averages of a group.
 """
@@ -12,6 +13,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from dome_formats.subject import CONDITIONS
 from dome_host.commands.options import add_store_argument
 from dome_host.errors import DomeError, UsageError
 
@@ -36,7 +38,7 @@ def register(nouns) -> None:
     query.add_argument("--age-min", type=float, dest="age_min_years")
     query.add_argument("--age-max", type=float, dest="age_max_years")
     query.add_argument("--skin-type", type=int, choices=range(1, 7))
-    query.add_argument("--condition")
+    query.add_argument("--condition", choices=CONDITIONS)
     query.set_defaults(handler=_query)
 
 
@@ -49,16 +51,9 @@ def _read_db(folder):
                         hint="give a folder written by dome stats build") from err
 
 
-def _newest_face_model(session_folder: Path) -> Path | None:
-    models = sorted(session_folder.glob("derivatives/*/face_model/model.json"))
-    return models[-1].parent if models else None
-
-
 def _build(args):
-    from dome_host.catalog import Catalog
-    from skin_model.edit.region_map import read_region_map
-    from skin_model.model.face_model import read_face_model
-    from skin_model.stats.database import record_from_face_model, write_database
+    from dome_host.store.reflectance_database import collect_records
+    from skin_model.stats.database import write_database
 
     store, out = Path(args.store), Path(args.out)
     if out.exists():
@@ -67,45 +62,22 @@ def _build(args):
     if not (store / "catalog.sqlite").exists():
         raise DomeError(f"{store} has no catalog: it is not a session store",
                         hint="point --store (or $DOME_STORE) at the store the sessions are in")
-    catalog = Catalog(store)
-    records, skipped = [], []
-    for subject in catalog.subjects():
-        sessions = [s for s in catalog.sessions(subject=subject["id"])]
-        folders = [store / s["path"] for s in reversed(sessions)]
-        model_dir = next((m for m in map(_newest_face_model, folders) if m is not None), None)
-        if model_dir is None:
-            skipped.append(f"{subject['id']}: no processed session")
-            continue
-        model = read_face_model(model_dir)
-        try:
-            regions = read_region_map(model_dir, model.shape)
-        except FileNotFoundError:
-            regions = None
-        prov = model.provenance
-        records.append(record_from_face_model(
-            model, regions, subject=subject["id"], age_years=subject.get("age_years"),
-            gender=subject.get("gender"),
-            skin_type=_skin_type(subject.get("skin_type")),
-            condition=prov.get("condition", "normal"),
-            sigma_tr_sites=prov.get("fiber_sigma_tr_per_mm", {})))
+    try:
+        records, skipped, notes = collect_records(store)
+    except ValueError as err:
+        raise DomeError(f"cannot build the database: {err}; nothing was written",
+                        hint="correct the subject in the catalog, then build again") from err
     if not records:
         raise DomeError(f"no subject of {store} has a processed session; nothing was written",
                         hint="run dome process on the sessions first")
     write_database(out, records)
     for line in skipped:
         print(f"skipped {line}")
+    for line in notes:
+        print(f"note: {line}")
     print(f"{len(records)} subjects in {out}")
-    return {"ok": True, "output": str(out), "subjects": len(records), "skipped": skipped}
-
-
-_ROMAN = {"I": 1, "II": 2, "III": 3, "IV": 4, "V": 5, "VI": 6}
-
-
-def _skin_type(value):
-    if value in (None, ""):
-        return None
-    text = str(value).strip().upper()
-    return _ROMAN.get(text, None) or int(text)
+    return {"ok": True, "output": str(out), "subjects": len(records), "skipped": skipped,
+            "notes": notes}
 
 
 def _report(args):

@@ -16,11 +16,13 @@ from typing import Annotated, Any, Literal
 
 from pydantic import BaseModel, ConfigDict, Field, field_validator, model_validator
 
+from dome_formats.subject import AGE_MAX_YEARS, CONDITIONS, GENDERS, SKIN_TYPES
 from dome_host.errors import DomeError
 from dome_host.mcu.plan import DEFAULT_LIMITS, PlanStep, validate_plan
 from dome_host.pseudonym import PSEUDONYM_MAX_CHARS, PSEUDONYM_PATTERN, validate_pseudonym
 from dome_host.session.job import CaptureRequest
 from dome_host.session.plan import CapturePlan
+from dome_host.session.subject_at_capture import SubjectAtCapture
 
 LIMITS = DEFAULT_LIMITS
 MAX_REPAIR_PASSES = 8          # each repair pass re-runs the whole controller plan at most once more
@@ -66,6 +68,12 @@ class CaptureBody(Strict):
     resume: str | None = Field(None, min_length=1, max_length=MAX_TEXT_CHARS, pattern=PLAIN_TEXT,
                                description="a session's uid prefix or folder, to shoot its missing frames")
     max_repair_passes: int = Field(DEFAULTS.max_repair_passes, ge=0, le=MAX_REPAIR_PASSES)
+    condition: Literal[CONDITIONS] | None = Field(
+        None, description="the skin's external condition (Weyrich 2006, Sec. 7)")
+    age_years: int | None = Field(None, ge=0, le=AGE_MAX_YEARS, description="age in whole years")
+    gender: Literal[GENDERS] | None = None
+    skin_type: int | None = Field(None, ge=min(SKIN_TYPES), le=max(SKIN_TYPES),
+                                  description="Fitzpatrick skin type, 1-6 for I-VI")
 
     @field_validator("allow_stale_calibration", "resume")
     @classmethod
@@ -110,7 +118,12 @@ class CaptureBody(Strict):
                               leds=None if self.leds is None else tuple(self.leds),
                               operator=self.operator,
                               allow_stale_calibration=self.allow_stale_calibration,
-                              max_repair_passes=self.max_repair_passes)
+                              max_repair_passes=self.max_repair_passes,
+                              subject_at_capture=self._subject_at_capture())
+
+    def _subject_at_capture(self) -> SubjectAtCapture | None:
+        facts = {k: getattr(self, k) for k in ("condition", "age_years", "gender", "skin_type")}
+        return None if all(v is None for v in facts.values()) else SubjectAtCapture(**facts)
 
 
 class LoginBody(Strict):

@@ -20,10 +20,11 @@ from typing import Literal
 from fastapi import FastAPI, Query
 from fastapi.responses import HTMLResponse, JSONResponse
 
+from dome_formats.subject import CONDITIONS
 from dome_host.errors import EXIT_DATA, DomeError
 
 PAGE = Path(__file__).resolve().parent.parent / "dashboard" / "stats.html"
-CONDITION = Literal["normal", "cold", "hot", "sweaty", "makeup", "lotion", "powder"]
+CONDITION = Literal[CONDITIONS]
 
 
 def load_records(folder) -> list:

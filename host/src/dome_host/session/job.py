@@ -33,6 +33,7 @@ from dome_host.session.capture import CaptureAborted, run_capture
 from dome_host.session.manifest import session_manifest
 from dome_host.session.plan import CapturePlan
 from dome_host.session.resume import check_rig, plan_from_manifest, prepare_controller, prepare_session
+from dome_host.session.subject_at_capture import SubjectAtCapture
 from dome_host.store.session_store import SessionWriter, new_session, record_scan
 
 THUMBNAIL_EVERY_S = 0.3
@@ -52,6 +53,7 @@ class CaptureRequest:
     allow_stale_calibration: str | None = None
     resume: str | None = None          # a session folder to resume instead of a new session
     max_repair_passes: int = 2
+    subject_at_capture: SubjectAtCapture | None = None    # condition, age, gender, skin type
 
 
 def initial_state() -> dict:
@@ -198,7 +200,8 @@ class CaptureJob:
         plan.validate()
         validate_plan(plan.controller_steps())     # the firmware's limits, before the folder exists
         infos = {name: cam.info for name, cam in handle.cameras.items()}
-        manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator)
+        manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator,
+                                    subject_at_capture=req.subject_at_capture)
         shapes = {n: (i.height, i.width, i.channels) for n, i in infos.items()}
         writer = new_session(self.store, req.subject, manifest, shapes, len(plan.meanings()))
         # a simulated rig knows what it rendered: its ground truth goes beside the session

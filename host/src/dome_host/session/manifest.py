@@ -9,8 +9,11 @@ from dome_host.session.plan import CapturePlan
 
 
 def session_manifest(plan: CapturePlan, cameras: dict, identity, calibration: dict,
-                     operator: str = "", purpose: str = "subject") -> dict:
-    """``cameras`` maps name -> CameraInfo; ``identity`` is the controller's identify reply."""
+                     operator: str = "", purpose: str = "subject", subject_at_capture=None) -> dict:
+    """``cameras`` maps name -> CameraInfo; ``identity`` is the controller's identify reply;
+    ``subject_at_capture`` (a :class:`~dome_host.session.subject_at_capture.SubjectAtCapture`),
+    when given, is kept as the manifest's ``subject_at_capture``."""
+    extra = {} if subject_at_capture is None else {"subject_at_capture": subject_at_capture.to_json()}
     return {
         "purpose": purpose,
         "operator": operator,
@@ -26,4 +29,5 @@ def session_manifest(plan: CapturePlan, cameras: dict, identity, calibration: di
                        "schema_hash": f"{identity.schema_hash:08x}"},
         "calibration": calibration,
         "versions": {"dome_host": version("dome-host"), "python": platform.python_version()},
+        **extra,
     }

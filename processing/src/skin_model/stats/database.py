@@ -34,13 +34,13 @@ from pathlib import Path
 
 import numpy as np
 
+from dome_formats.subject import CONDITIONS
 from skin_model.edit.histograms import histogram
 
 __all__ = ["SubjectRecord", "record_from_face_model", "write_database", "read_database",
            "CONDITIONS", "DATABASE_SCHEMA"]
 
 DATABASE_SCHEMA = "facedome.reflectance-database/1"
-CONDITIONS = ("normal", "cold", "hot", "sweaty", "makeup", "lotion", "powder")   # Sec. 7
 ALBEDO_BINS = 64
 SAMPLES_PER_REGION = 500    # Sec. 7: "we randomly chose a few thousand vertices" per region
 
