@@ -7,7 +7,9 @@ The three edits of Weyrich 2006, Sec. 8 (Fig. 17) on a :class:`FaceModel`:
 - **colour**: the albedo's colour distribution becomes the other face's,
   texel ranks kept;
 - **BRDF**: every BRDF parameter map moves a fraction ``t`` towards the other
-  face's histogram, region by region.
+  face's histogram, region by region; or towards a population group's
+  (:func:`edit_toward_group`, the histograms from
+  :func:`skin_model.stats.group_target.group_target`).
 
 Each can be limited to face regions through a region map (an integer label
 per texel).  The subsurface parameters are never touched: "the translucency
@@ -26,11 +28,12 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from skin_model.edit.parameter_transfer import region_histograms, transfer_colour, transfer_maps
+from skin_model.edit.parameter_transfer import (WHOLE_FACE, region_histograms, transfer_colour,
+                                               transfer_maps)
 from skin_model.edit.texture_transfer import transfer_texture
 from skin_model.model.face_model import FaceModel
 
-__all__ = ["EditRequest", "EditReport", "edit_face"]
+__all__ = ["EditRequest", "EditReport", "edit_face", "edit_toward_group"]
 
 
 @dataclass(frozen=True)
@@ -159,3 +162,53 @@ def edit_face(source: FaceModel, other: FaceModel, request: EditRequest, source_
         "report": report.to_dict()}
     edited = replace(source, albedo=albedo, brdf=brdf, provenance=provenance, modulation=None)
     return edited, report
+
+
+def _target_medians(target: dict) -> dict:
+    return {name: {int(r): float(h.quantile(np.array([0.5]))[0]) for r, h in by_region.items()}
+            for name, by_region in target.items()}
+
+
+def edit_toward_group(source: FaceModel, target: dict, request: EditRequest, source_regions=None,
+                      group: str = "", members=()) -> tuple[FaceModel, EditReport]:
+    """``source`` with its BRDF maps moved towards a population group's histograms.
+
+    Parameters
+    ----------
+    source : FaceModel
+    target : dict of str -> dict of int -> Histogram
+        The group's histogram per BRDF map and region label (``group_target(...).histograms``).
+    request : EditRequest
+        A BRDF edit only: a group has no albedo map to take texture or colour from.
+    source_regions : ndarray of int, shape (H, W), optional
+        The face's region map; without one, only a target of the whole face (label 0) fits.
+    group, members : str, sequence of str
+        The group in words and its subjects' codes, for the provenance.
+
+    Raises
+    ------
+    ValueError
+        A texture or colour edit asked for, a target by region for a face without a region
+        map, or a target that names no BRDF map of the face.
+    """
+    if request.texture or request.colour or not request.brdf:
+        raise ValueError("a group edit moves the BRDF only (the database holds no albedo maps "
+                         "to take texture or colour from)")
+    labels = {r for by_region in target.values() for r in by_region}
+    if source_regions is None and (request.regions is not None or labels - {WHOLE_FACE}):
+        raise ValueError(f"the group is described by region (labels {sorted(labels)}) and the "
+                         "face has no region map (regions.exr) to match them with")
+    if not set(target) & set(source.brdf):
+        raise ValueError(f"the group describes {', '.join(sorted(target)) or 'no BRDF map'}, the "
+                         f"face has {', '.join(sorted(source.brdf))}")
+    brdf = transfer_maps(source.brdf, target, request.brdf_weight, source_regions, request.regions)
+    report = EditReport(brdf_medians={"before": _medians(source.brdf, source_regions),
+                                      "after": _medians(brdf, source_regions),
+                                      "group": _target_medians(target)})
+    provenance = dict(source.provenance)
+    provenance["edit"] = {
+        "toward_group": group, "group_subjects": list(members), "brdf": True,
+        "brdf_weight": request.brdf_weight,
+        "regions": list(request.regions) if request.regions is not None else None,
+        "report": report.to_dict()}
+    return replace(source, brdf=brdf, provenance=provenance), report

@@ -32,7 +32,7 @@ import numpy as np
 from skin_model.edit._kernels import masked_counts, masked_range, masked_remap
 
 __all__ = ["Histogram", "N_BINS", "histogram", "match", "interpolate", "transfer_map",
-           "wasserstein"]
+           "wasserstein", "barycentre"]
 
 N_BINS = 256        # Weyrich 2006, Sec. 8: "Each histogram has 256 bins."
 
@@ -152,3 +152,41 @@ def wasserstein(a: Histogram, b: Histogram, n_points: int = 1024) -> float:
     """The earth mover's distance between two histograms: the integral of |F_a^-1 - F_b^-1|."""
     u = (np.arange(n_points) + 0.5) / n_points
     return float(np.mean(np.abs(a.quantile(u) - b.quantile(u))))
+
+
+def barycentre(histograms: list[Histogram], weights=None, n_bins: int = N_BINS,
+               n_points: int = 4096) -> Histogram:
+    """The histogram whose inverse CDF is the weighted mean of ``histograms``' (Matusik 2005).
+
+    Histogram interpolation among several textures takes their barycentric
+    combination in inverse-CDF space; with equal weights it is a group's
+    typical distribution (in 1-D, the Wasserstein barycentre): its median is
+    the mean of the members' medians and its spread the mean of their spreads,
+    where pooling the counts would add the spread between members.
+
+    Parameters
+    ----------
+    histograms : list of Histogram, on any ranges
+    weights : sequence of float, optional
+        Non-negative, not all zero (default equal); normalised to sum to one.
+    n_bins : int
+        Bins of the result, over the range the mean inverse CDF spans.
+    n_points : int
+        Equal-probability points the inverse CDFs are averaged at.
+
+    Raises
+    ------
+    ValueError
+        No histogram, an empty one, or weights that do not fit.
+    """
+    if not histograms:
+        raise ValueError("no histogram to average")
+    if any(h.total <= 0 for h in histograms):
+        raise ValueError("an empty histogram has no inverse CDF to average")
+    w = np.ones(len(histograms)) if weights is None else np.asarray(weights, np.float64)
+    if w.shape != (len(histograms),) or np.any(w < 0) or not w.sum() > 0:
+        raise ValueError(f"{w.size} weights for {len(histograms)} histograms, or some negative")
+    w = w / w.sum()
+    u = (np.arange(n_points) + 0.5) / n_points
+    q = sum(wi * h.quantile(u) for wi, h in zip(w, histograms))
+    return histogram(q, n_bins)

@@ -5,8 +5,9 @@ data, such as BRDF coefficients, absorption and scattering coefficients, and
 albedo histograms, for each subject."  A :class:`SubjectRecord` holds, for one
 pseudonymous subject: the demographics the study records (age, gender,
 Fitzpatrick skin type) and the session's external condition; per face region
-the median and spread of every BRDF parameter map and the albedo histograms;
-the face's sigma_a, sigma_s' and sigma_tr, and sigma_tr per fiber site.
+the median and spread of every BRDF parameter map, its 64-bin histogram (on
+the map's own range there, which ``dome edit --toward-group`` interpolates)
+and the albedo histograms; the face's sigma_a, sigma_s' and sigma_tr, and sigma_tr per fiber site.
 
 On disk a database is a folder:
 
@@ -35,13 +36,14 @@ from pathlib import Path
 import numpy as np
 
 from dome_formats.subject import CONDITIONS
-from skin_model.edit.histograms import histogram
+from skin_model.edit.histograms import Histogram, histogram
 
 __all__ = ["SubjectRecord", "record_from_face_model", "write_database", "read_database",
            "CONDITIONS", "DATABASE_SCHEMA"]
 
 DATABASE_SCHEMA = "facedome.reflectance-database/1"
 ALBEDO_BINS = 64
+PARAMETER_BINS = 64         # per region and BRDF map, on the map's own range there
 SAMPLES_PER_REGION = 500    # Sec. 7: "we randomly chose a few thousand vertices" per region
 
 
@@ -58,6 +60,7 @@ class SubjectRecord:
     regions: dict = field(default_factory=dict)        # str(region) -> {param: {median, iqr, n}}
     samples: dict = field(default_factory=dict)        # str(region) -> [[rho_s, m], ...]
     albedo_histograms: dict = field(default_factory=dict)   # str(region) -> {edges, counts[3]}
+    parameter_histograms: dict = field(default_factory=dict)  # str(region) -> {param: {range, counts}}
     sigma_a: list | None = None
     sigma_s_prime: list | None = None
     sigma_tr: list | None = None
@@ -74,6 +77,15 @@ class SubjectRecord:
     def parameter(self, region, name: str) -> float:
         """The median of BRDF map ``name`` in ``region`` (NaN when absent)."""
         return float(self.regions.get(str(region), {}).get(name, {}).get("median", np.nan))
+
+    def parameter_histogram(self, region, name: str) -> Histogram | None:
+        """The histogram of BRDF map ``name`` in ``region`` (None when not recorded)."""
+        h = self.parameter_histograms.get(str(region), {}).get(name)
+        if h is None:
+            return None
+        lo, hi = h["range"]
+        counts = np.asarray(h["counts"], np.float64)
+        return Histogram(np.linspace(lo, hi, counts.size + 1), counts)
 
 
 def _summary(v: np.ndarray) -> dict:
@@ -112,21 +124,26 @@ def record_from_face_model(model, regions: np.ndarray | None, *, subject: str,
               else np.asarray(regions, np.int32))
     if labels.shape != tuple(model.shape):
         raise ValueError(f"a region map of {labels.shape} for maps of {tuple(model.shape)}")
-    per_region, hists, samples = {}, {}, {}
+    per_region, hists, samples, param_hists = {}, {}, {}, {}
     rng = np.random.default_rng(sum(map(ord, subject)))
     for r in sorted(int(v) for v in np.unique(labels[labels >= 0])):
         inside = labels == r
-        params = {}
+        params, shapes = {}, {}
         for name, m in model.brdf.items():
             v = m[inside]
             v = v[np.isfinite(v)]
             if v.size:
                 params[name] = _summary(v)
+                h = histogram(v, PARAMETER_BINS)
+                shapes[name] = {"range": [float(h.edges[0]), float(h.edges[-1])],
+                                "counts": h.counts.astype(int).tolist()}
         a = model.albedo[inside]
         a = a[np.isfinite(a).all(axis=1)]
         if not params and not a.size:
             continue
         per_region[str(r)] = params
+        if shapes:
+            param_hists[str(r)] = shapes
         pairs = _lobe_samples(model.brdf, inside, rng)
         if pairs is not None:
             samples[str(r)] = pairs
@@ -139,7 +156,8 @@ def record_from_face_model(model, regions: np.ndarray | None, *, subject: str,
         subject=subject, age_years=None if age_years is None else float(age_years),
         gender=gender, skin_type=None if skin_type is None else int(skin_type),
         condition=condition, brdf_model=model.brdf_model, regions=per_region, samples=samples,
-        albedo_histograms=hists, sigma_a=[float(v) for v in sub.sigma_a],
+        albedo_histograms=hists, parameter_histograms=param_hists,
+        sigma_a=[float(v) for v in sub.sigma_a],
         sigma_s_prime=[float(v) for v in sub.sigma_s_prime],
         sigma_tr=[float(v) for v in sub.sigma_tr],
         sigma_tr_sites={k: [float(x) for x in v] for k, v in (sigma_tr_sites or {}).items()})

@@ -13,7 +13,9 @@ from dataclasses import dataclass
 
 import numpy as np
 
-__all__ = ["Query", "select", "summarise"]
+from dome_formats.subject import CONDITIONS, parse_gender, parse_skin_type, skin_type_text
+
+__all__ = ["Query", "select", "summarise", "parse_group"]
 
 
 @dataclass(frozen=True)
@@ -25,6 +27,21 @@ class Query:
     age_max_years: float | None = None
     skin_type: int | None = None
     condition: str | None = None
+
+    def describe(self) -> str:
+        """The group in words, e.g. ``gender F, age 20-40, skin type II`` (``everyone``)."""
+        parts = []
+        if self.gender is not None:
+            parts.append(f"gender {self.gender}")
+        lo, hi = self.age_min_years, self.age_max_years
+        if lo is not None or hi is not None:
+            parts.append("age " + (f"{lo:g}-{hi:g}" if lo is not None and hi is not None
+                                   else f"{lo:g} or more" if lo is not None else f"up to {hi:g}"))
+        if self.skin_type is not None:
+            parts.append(f"skin type {skin_type_text(self.skin_type)}")
+        if self.condition is not None:
+            parts.append(f"condition {self.condition}")
+        return ", ".join(parts) or "everyone"
 
     def admits(self, r) -> bool:
         if self.gender is not None and r.gender != self.gender:
@@ -38,6 +55,54 @@ class Query:
         if self.age_max_years is not None and (r.age_years is None or r.age_years > self.age_max_years):
             return False
         return True
+
+
+_GROUP_KEYS = ("gender", "age", "skin_type", "condition")
+
+
+def _age_range(text: str) -> tuple[float | None, float | None]:
+    lo, sep, hi = text.partition("-")
+    try:
+        lo_v = float(lo) if lo.strip() else None
+        hi_v = (float(hi) if hi.strip() else None) if sep else lo_v
+    except ValueError:
+        raise ValueError(f"age {text!r} is not a range of years such as 20-40, 20- or -40") from None
+    if lo_v is None and hi_v is None:
+        raise ValueError(f"age {text!r} gives neither end of a range")
+    if lo_v is not None and hi_v is not None and lo_v > hi_v:
+        raise ValueError(f"age {text!r} runs backwards")
+    return lo_v, hi_v
+
+
+def parse_group(text: str) -> Query:
+    """A group from ``"gender=f,age=20-40,skin_type=II"`` (any of gender, age, skin_type, condition).
+
+    Raises
+    ------
+    ValueError
+        An unknown key, a key given twice, or a value that is not of the vocabulary (named).
+    """
+    given: dict = {}
+    for part in filter(None, (p.strip() for p in str(text).split(","))):
+        key, eq, value = part.partition("=")
+        key = key.strip().lower().replace("-", "_")
+        if not eq or not value.strip():
+            raise ValueError(f"{part!r} is not key=value")
+        if key not in _GROUP_KEYS:
+            raise ValueError(f"{key!r} is not one of {', '.join(_GROUP_KEYS)}")
+        if key in given:
+            raise ValueError(f"{key} is given twice")
+        given[key] = value.strip()
+    if not given:
+        raise ValueError("the group is empty: give e.g. gender=f,age=20-40,skin_type=II")
+    lo, hi = _age_range(given["age"]) if "age" in given else (None, None)
+    condition = given.get("condition")
+    if condition is not None and condition.lower() not in CONDITIONS:
+        raise ValueError(f"condition {condition!r} is not one of {', '.join(CONDITIONS)}")
+    return Query(gender=parse_gender(given["gender"]) if "gender" in given else None,
+                 age_min_years=lo, age_max_years=hi,
+                 skin_type=parse_skin_type(given["skin_type"]) if "skin_type" in given else None,
+                 condition=None if condition is None else condition.lower())
 
 
 def select(records: list, query: Query) -> list:
