@@ -1,14 +1,16 @@
 """The reflectance database browser in headless Chromium, over a 149-subject database.
 
 Works without a network: the page and its script come from the daemon alone
-(Chromium runs with background networking off, and the page names no other host).
+(Chromium runs with background networking off, every request it makes is
+recorded and must be the daemon's, and the page names no http(s) resource).
+The answer time against the 200 ms budget is a benchmark, not a test:
+``bench/stats_query.py`` (docs/statistics.md).
 """
 
 from __future__ import annotations
 
+import re
 import shutil
-import statistics
-import time
 from pathlib import Path
 
 import httpx
@@ -16,9 +18,9 @@ import numpy as np
 import pytest
 
 from dome_host.daemon.server import BackgroundServer
+from dome_host.daemon.stats_routes import PAGE
 from skin_model.stats.database import SubjectRecord, write_database
 
-pytestmark = pytest.mark.slow
 CHROMIUM = shutil.which("chromium") or "/usr/bin/chromium"
 CHROMIUM_ARGS = ["--headless", "--no-sandbox", "--disable-gpu", "--disable-background-networking",
                  "--disable-component-update", "--disable-sync", "--no-first-run"]
@@ -45,26 +47,35 @@ def _database(folder: Path) -> Path:
     return write_database(folder, records)
 
 
+SVG_NAMESPACE = "http://www.w3.org/2000/svg"      # a name for createElementNS, never fetched
+
+
+def test_the_page_references_no_http_resource():
+    text = PAGE.read_text()
+    urls = re.findall(r"(?:https?:)?//[A-Za-z0-9.-]+\.[A-Za-z]{2,}[^\s\"'<>)]*", text)
+    assert [u for u in urls if u != SVG_NAMESPACE] == [], urls
+    assert text.count(SVG_NAMESPACE) == 1 and "createElementNS(ns" in text
+    assert not re.search(r"<(script|link|img|iframe)[^>]+(src|href)=", text)   # nothing loaded
+    assert not re.search(r"@import|url\(", text)                              # CSS pulls nothing
+
+
+@pytest.mark.slow
 def test_the_browser_answers_a_group_query_from_149_subjects(tmp_path):
     if not Path(CHROMIUM).exists():
         pytest.skip("Debian's chromium is not installed (apt-get install chromium)")
     from playwright.sync_api import sync_playwright
     db = _database(tmp_path / "db")
     with BackgroundServer(tmp_path / "store", None, stats_db=db) as daemon:
-        # Server-side answer time of a query, the median of 20 (the budget is 200 ms).
-        times = []
         with httpx.Client(base_url=daemon.url) as client:
-            for _ in range(20):
-                t0 = time.perf_counter()
-                r = client.get("/api/stats/query", params={"gender": "F", "skin_type": 3})
-                times.append(time.perf_counter() - t0)
-                assert r.status_code == 200 and r.json()["n"] == 18
+            r = client.get("/api/stats/query", params={"gender": "F", "skin_type": 3})
+            assert r.status_code == 200 and r.json()["n"] == 18
             assert client.get("/api/stats/query", params={"skin_type": 9}).status_code == 422
-        assert statistics.median(times) < 0.2, times
         with sync_playwright() as pw:
             browser = pw.chromium.launch(executable_path=CHROMIUM, args=CHROMIUM_ARGS, headless=True)
             try:
                 page = browser.new_page()
+                asked = []
+                page.on("request", lambda request: asked.append(request.url))
                 page.goto(daemon.url + "/stats")
                 page.wait_for_function("document.querySelector('#status').textContent.includes('of 149')",
                                        timeout=15_000)
@@ -77,10 +88,12 @@ def test_the_browser_answers_a_group_query_from_149_subjects(tmp_path):
                 assert page.locator("#params tr").count() == 11          # header + 10 regions
                 assert "0.1000" in page.inner_text("#params")            # rho_s of type III
                 assert page.locator("#hist svg").count() == 10
+                assert asked and all(u.startswith(daemon.url + "/") for u in asked), asked
             finally:
                 browser.close()
 
 
+@pytest.mark.slow
 def test_without_a_database_the_query_says_what_to_do(tmp_path):
     with BackgroundServer(tmp_path, None) as daemon:
         r = httpx.get(daemon.url + "/api/stats/query")
