@@ -16,7 +16,9 @@ asks it.
 The peer, timed in the same run and the same way, is ``GET /api/state``: the
 daemon's cheapest guarded answer, so ``ratio`` is what the query costs above
 a round trip through uvicorn and the request guard on this machine.  The
-in-process time of the query alone (select + summarise) is printed beside.
+in-process time of the query alone is printed beside: through the index the
+daemon answers from (``GroupIndex``), and plain (``summarise(select(...))``,
+the same figures from the records one by one).
 """
 
 from __future__ import annotations
@@ -37,7 +39,7 @@ from dome_sim.population import draw_population
 from skin_model.model.face_model import FaceModel
 from skin_model.model.modulation import SubsurfaceParameters
 from skin_model.stats.database import read_database, record_from_face_model, write_database
-from skin_model.stats.query import Query, select, summarise
+from skin_model.stats.query import GroupIndex, Query, select, summarise
 
 BUDGET_S = 0.200
 SIZE = 128                      # map side: 10 regions of ~1,600 texels each
@@ -94,6 +96,7 @@ def main(argv=None) -> int:
         db_mib = sum(p.stat().st_size for p in db.iterdir()) / 2 ** 20
         built_s = time.perf_counter() - t0
         loaded = read_database(db)
+        index = GroupIndex(loaded)
         with BackgroundServer(Path(tmp) / "store", None, stats_db=db) as daemon, \
                 httpx.Client(base_url=daemon.url) as client:
             peer, _ = _timed(client, "/api/state", None, args.repeats)
@@ -105,11 +108,16 @@ def main(argv=None) -> int:
                 t1 = time.perf_counter()
                 for _ in range(args.repeats):
                     summarise(select(loaded, q))
+                plain = (time.perf_counter() - t1) / args.repeats
+                t1 = time.perf_counter()
+                for _ in range(args.repeats):
+                    index.summarise(q)
                 inproc = (time.perf_counter() - t1) / args.repeats
                 med = statistics.median(times)
                 rows[name] = {"subjects": reply.json()["n"], "median_ms": round(1e3 * med, 2),
                               "max_ms": round(1e3 * max(times), 2),
                               "in_process_ms": round(1e3 * inproc, 2),
+                              "in_process_plain_ms": round(1e3 * plain, 2),
                               "reply_kib": round(len(reply.content) / 1024, 1),
                               "ratio_to_peer": round(med / statistics.median(peer), 2)}
     worst = max(r["max_ms"] for r in rows.values())
@@ -120,7 +128,8 @@ def main(argv=None) -> int:
            "load_average": [round(x, 2) for x in os.getloadavg()]}
     for name, r in rows.items():
         print(f"{name:16s} n={r['subjects']:3d}  median {r['median_ms']:6.2f} ms  max "
-              f"{r['max_ms']:6.2f} ms  in process {r['in_process_ms']:6.2f} ms  "
+              f"{r['max_ms']:6.2f} ms  in process {r['in_process_ms']:6.2f} ms "
+              f"(plain {r['in_process_plain_ms']:6.2f} ms)  "
               f"{r['ratio_to_peer']:5.2f}x GET /api/state  ({r['reply_kib']} KiB)")
     print(f"GET /api/state median {doc['peer_state_median_ms']} ms; worst query {worst:.1f} ms "
           f"against the {1e3 * BUDGET_S:.0f} ms budget; load {doc['load_average']}")

@@ -64,3 +64,46 @@ def test_the_database_round_trips_and_exports_csv(tmp_path):
     assert group["regions"]["2"]["rho_s"]["se"] == pytest.approx(0.05)
     assert sum(group["albedo_histograms"]["2"]["density"][0]) == pytest.approx(1.0)
     assert summarise(select(back, Query(gender="F", skin_type=6)))["n"] == 0
+
+
+def _assert_same(a, b, where="$"):
+    """Equal JSON trees, floats to 1e-12 relative (a vectorised mean rounds differently)."""
+    if isinstance(a, dict):
+        assert isinstance(b, dict) and list(a) == list(b), (where, list(a), list(b))
+        for k in a:
+            _assert_same(a[k], b[k], f"{where}.{k}")
+    elif isinstance(a, list):
+        assert isinstance(b, list) and len(a) == len(b), where
+        for i, (x, y) in enumerate(zip(a, b)):
+            _assert_same(x, y, f"{where}[{i}]")
+    elif isinstance(a, float):
+        assert b == pytest.approx(a, rel=1e-12, abs=1e-300), where
+    else:
+        assert a == b, (where, a, b)
+
+
+def test_the_index_the_browser_queries_answers_as_the_plain_summary_does():
+    from skin_model.stats.database import SubjectRecord
+    from skin_model.stats.query import GroupIndex
+
+    g = np.random.default_rng(5)
+    records = []
+    for i in range(40):
+        regions = {str(r): {p: {"median": float(g.normal(0.3, 0.05)), "iqr": 0.01, "n": 9}
+                            for p in ("rho_s", "m", "k")[: 1 + i % 3]}
+                   for r in range(1, 11) if (i + r) % 7}              # some regions missing
+        if i % 5 == 0:
+            regions.setdefault("3", {})["m"] = {"median": float("nan"), "iqr": 0.0, "n": 0}
+        hist = {str(r): {"edges": np.linspace(0, 1, 65).tolist(),
+                         "counts": g.integers(0, 9, (3, 64)).tolist()}
+                for r in range(1, 11) if (i * r) % 4} if i % 6 else {}
+        records.append(SubjectRecord(
+            subject=f"S{i:04d}", age_years=float(g.uniform(18, 70)), gender="MF"[i % 2],
+            skin_type=2 + i % 5, regions=regions, albedo_histograms=hist,
+            sigma_a=None if i % 4 == 0 else g.random(3).tolist(), sigma_s_prime=g.random(3).tolist(),
+            sigma_tr=g.random(3).tolist()))
+    index = GroupIndex(records)
+    for q in (Query(), Query(gender="F"), Query(gender="M", skin_type=4), Query(skin_type=2),
+              Query(age_min_years=30, age_max_years=45), Query(skin_type=9),
+              Query(gender="F", skin_type=3, age_max_years=25)):
+        _assert_same(summarise(select(records, q)), index.summarise(q))

@@ -8,8 +8,9 @@ values and histograms based on user choice for gender, age, and skin type".
 ``GET /api/stats/query`` the averages and albedo histograms of a group
 =======================  ====================================================
 
-The database (``dome stats build``) is read once when the daemon starts; a
-query only filters the records in memory and averages them.
+The database (``dome stats build``) is read once when the daemon starts and
+laid out as arrays (:class:`skin_model.stats.query.GroupIndex`); a query is
+then a masked mean over them.
 """
 
 from __future__ import annotations
@@ -40,10 +41,11 @@ def load_records(folder) -> list:
 def add_stats_routes(app: FastAPI, records: list | None, responses: dict, invalid: dict) -> None:
     """``/stats`` and ``/api/stats/query`` over ``records`` (None: no database loaded);
     ``responses`` are the guard's answers, ``invalid`` the 422 of a bad query."""
+    from skin_model.stats.query import GroupIndex
     from skin_model.stats.query import Query as GroupQuery
-    from skin_model.stats.query import select, summarise
 
     page = PAGE.read_bytes()
+    index = None if records is None else GroupIndex(records)
 
     as_json = {"application/json": {"schema": {"$ref": "#/components/schemas/ErrorReply"}}}
     page_responses = {code: {"content": as_json, "description": r["description"]}
@@ -68,7 +70,6 @@ def add_stats_routes(app: FastAPI, records: list | None, responses: dict, invali
                                  "hint": "start the daemon with --stats-db FOLDER "
                                          "(from dome stats build)", "code": EXIT_DATA},
                                 status_code=404)
-        group = select(records, GroupQuery(gender=gender, age_min_years=age_min,
-                                           age_max_years=age_max, skin_type=skin_type,
-                                           condition=condition))
-        return {"ok": True, "database_subjects": len(records), **summarise(group)}
+        group = GroupQuery(gender=gender, age_min_years=age_min, age_max_years=age_max,
+                           skin_type=skin_type, condition=condition)
+        return {"ok": True, "database_subjects": len(records), **index.summarise(group)}

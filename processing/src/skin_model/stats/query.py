@@ -15,7 +15,7 @@ import numpy as np
 
 from dome_formats.subject import CONDITIONS, parse_gender, parse_skin_type, skin_type_text
 
-__all__ = ["Query", "select", "summarise", "parse_group"]
+__all__ = ["Query", "select", "summarise", "parse_group", "GroupIndex"]
 
 
 @dataclass(frozen=True)
@@ -137,3 +137,100 @@ def summarise(records: list) -> dict:
         sigma[name] = np.mean(v, axis=0).tolist() if v else None
     return {"n": len(records), "regions": out_regions, "albedo_histograms": hists,
             "sigma_per_mm": sigma}
+
+
+class GroupIndex:
+    """The records laid out as arrays once, so that a group's :func:`summarise` is a masked mean.
+
+    The browser answers many queries over one database: this is what it asks.
+    ``GroupIndex(records).summarise(query)`` equals ``summarise(select(records, query))``
+    to floating-point rounding.
+
+    Raises
+    ------
+    ValueError
+        Two records with different bin counts for one region's albedo histograms.
+    """
+
+    def __init__(self, records: list):
+        self.records = list(records)
+        n = len(self.records)
+        self.regions = sorted({k for r in self.records for k in r.regions}, key=int)
+        self.params = sorted({p for r in self.records for reg in r.regions.values() for p in reg})
+        ri = {k: i for i, k in enumerate(self.regions)}
+        pi = {k: i for i, k in enumerate(self.params)}
+        self.medians = np.full((n, len(self.regions), len(self.params)), np.nan)
+        self.has_region = np.zeros((n, len(self.regions)), bool)
+        self.has_param = np.zeros((n, len(self.params)), bool)
+        for s, r in enumerate(self.records):
+            for reg, params in r.regions.items():
+                self.has_region[s, ri[reg]] = True
+                for p, v in params.items():
+                    self.has_param[s, pi[p]] = True
+                    self.medians[s, ri[reg], pi[p]] = v.get("median", np.nan)
+        self.hist_regions = sorted({k for r in self.records for k in r.albedo_histograms}, key=int)
+        self.hist_counts, self.hist_has, self.hist_edges = {}, {}, {}
+        for reg in self.hist_regions:
+            parts = [(s, r.albedo_histograms[reg]) for s, r in enumerate(self.records)
+                     if reg in r.albedo_histograms]
+            shape = np.shape(parts[0][1]["counts"])
+            counts = np.zeros((n, *shape))
+            for s, h in parts:
+                c = np.asarray(h["counts"], np.float64)
+                if c.shape != shape:
+                    raise ValueError(f"region {reg}: albedo histograms of {shape} and {c.shape} bins")
+                counts[s] = c
+            self.hist_counts[reg] = counts
+            self.hist_has[reg] = np.array([reg in r.albedo_histograms for r in self.records])
+            self.hist_edges[reg] = [r.albedo_histograms[reg]["edges"] if reg in r.albedo_histograms
+                                    else None for r in self.records]
+        self.sigma = {}
+        for name in ("sigma_a", "sigma_s_prime", "sigma_tr"):
+            has = np.array([getattr(r, name) is not None for r in self.records], bool)
+            vals = np.zeros((n, 3))
+            for s, r in enumerate(self.records):
+                if has[s]:
+                    vals[s] = getattr(r, name)
+            self.sigma[name] = (has, vals)
+
+    def mask(self, query: Query) -> np.ndarray:
+        return np.fromiter((query.admits(r) for r in self.records), bool, len(self.records))
+
+    def summarise(self, query: Query) -> dict:
+        """What ``summarise(select(records, query))`` gives."""
+        m = self.mask(query)
+        regions = [reg for i, reg in enumerate(self.regions) if self.has_region[m, i].any()]
+        params = [p for i, p in enumerate(self.params) if self.has_param[m, i].any()]
+        ri = {k: i for i, k in enumerate(self.regions)}
+        pi = {k: i for i, k in enumerate(self.params)}
+        vals = self.medians[m]
+        finite = np.isfinite(vals)
+        count = finite.sum(axis=0)
+        x = np.where(finite, vals, 0.0)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            mean = x.sum(axis=0) / count
+            var = np.where(finite, (vals - mean) ** 2, 0.0).sum(axis=0) / (count - 1)
+            se = np.sqrt(var) / np.sqrt(count)
+
+        def cell(i, j):
+            k = int(count[i, j])
+            if k == 0:
+                return {"mean": None, "se": None, "n": 0}
+            return {"mean": float(mean[i, j]), "se": float(se[i, j]) if k > 1 else None, "n": k}
+
+        out_regions = {reg: {p: cell(ri[reg], pi[p]) for p in params} for reg in regions}
+        hists = {}
+        for reg in self.hist_regions:
+            members = m & self.hist_has[reg]
+            if not members.any():
+                continue
+            counts = self.hist_counts[reg][members].sum(axis=0)
+            total = counts.sum(axis=1, keepdims=True)
+            hists[reg] = {"edges": self.hist_edges[reg][int(np.argmax(members))],
+                          "density": (counts / np.where(total > 0, total, 1)).tolist()}
+        sigma = {}
+        for name, (has, v) in self.sigma.items():
+            chosen = m & has
+            sigma[name] = v[chosen].mean(axis=0).tolist() if chosen.any() else None
+        return {"n": int(m.sum()), "regions": out_regions, "albedo_histograms": hists,
+                "sigma_per_mm": sigma}
