@@ -10,7 +10,8 @@ from dome_host.errors import DomeError, UsageError
 
 def register(nouns) -> None:
     parser = nouns.add_parser(
-        "edit", help="transfer texture, skin colour or BRDF from one face model to another",
+        "edit", help="transfer texture, skin colour or BRDF from one face model to another, or move "
+                     "the BRDF towards a population group",
         description="Weyrich 2006, Sec. 8: the edited model is written to a new folder; the "
                     "source is never changed, and the translucency stays the source's.")
     parser.add_argument("model", help="folder of the face model to edit")
