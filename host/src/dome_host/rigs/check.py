@@ -147,12 +147,15 @@ def led_checks(cfg: LabRigConfig, link) -> list[Check]:
         out.append(Check("leds", not beyond, f"{len(cfg.leds.channels)} channels"
                          + (f"; channel {beyond[0]} is beyond the controller's {n_leds}" if beyond else ""),
                          "fix [leds] channels"))
-    path = cfg.geometry_path()
-    if path is None:
+    try:
+        geometry = cfg.led_geometry()
+    except DomeError as err:
+        out.append(_failed("led geometry", err))
+        return out
+    if geometry is None:
         out.append(Check("led geometry", True, "from the daily calibration's lights.json"))
     else:
-        out.append(Check("led geometry", path.is_file(), f"{path}" + ("" if path.is_file() else " does not exist"),
-                         "fix [leds] geometry, or give \"calibration\""))
+        out.append(Check("led geometry", True, geometry.describe()))
     return out
 
 

@@ -16,8 +16,9 @@ opens, in this order, each step undone if a later one fails:
 
 The handle carries what :mod:`dome_host.rigs.providers` lists, plus
 ``trigger_latency_us`` (the plan's LED window extension for software
-triggers), ``led_geometry`` (None: the calibration's lights.json) and
-``config``.
+triggers), ``led_geometry`` (the geometry file's checked positions, a
+:class:`~dome_host.rigs.led_geometry.LedGeometry`, read before any device is
+opened; None: the calibration's lights.json) and ``config``.
 """
 
 from __future__ import annotations
@@ -25,7 +26,6 @@ from __future__ import annotations
 import contextlib
 import dataclasses
 import time
-from pathlib import Path
 
 from dome_host.devices.camera import CameraInfo, FrameStatus, TriggerInfo, TriggerMode
 from dome_host.devices.discovery import open_cameras
@@ -33,6 +33,7 @@ from dome_host.devices.software_trigger import SoftwareTriggeredCamera
 from dome_host.errors import CameraError, HardwareError, UsageError
 from dome_host.mcu.link import McuLink
 from dome_host.mcu.sensor_head import McuSensorHead
+from dome_host.rigs.led_geometry import LedGeometry
 from dome_host.rigs.lab_config import ControllerConfig, LabCamera, LabRigConfig, load_lab_config
 
 OPTIONS = ("config",)
@@ -132,7 +133,7 @@ class LabRigHandle:
     trigger_lines: dict
     led_channels: tuple
     trigger_latency_us: int
-    led_geometry: Path | None
+    led_geometry: LedGeometry | None
     interlocks: object | None = None
     sensor_head: McuSensorHead | None = None
     fiber_camera: FiberCamera | None = None
@@ -157,6 +158,7 @@ def open_interlocks(cfg):
 @contextlib.contextmanager
 def open_lab_rig(cfg: LabRigConfig):
     """The rig handle; everything opened is closed again on the way out, whatever happened."""
+    geometry = cfg.led_geometry()        # a wrong file is refused before any device is opened
     with contextlib.ExitStack() as stack:
         link = stack.enter_context(open_link(cfg.controller))
         identity = identify(link)
@@ -181,7 +183,7 @@ def open_lab_rig(cfg: LabRigConfig):
         yield LabRigHandle(config=cfg, link=link, identity=identity, cameras=cameras,
                            trigger_lines={n: c.entry.trigger_line for n, c in cfg.cameras.items()},
                            led_channels=cfg.leds.channels, trigger_latency_us=cfg.trigger_latency_us,
-                           led_geometry=cfg.geometry_path(), interlocks=interlocks, sensor_head=head,
+                           led_geometry=geometry, interlocks=interlocks, sensor_head=head,
                            fiber_camera=fiber_camera)
 
 

@@ -81,6 +81,8 @@ class InterlockLines:
 class LedConfig:
     channels: tuple[int, ...]
     geometry: str                       # "calibration" (lights.json) or a geometry file
+    dome_radius_mm: float | None = None  # a geometry file's LEDs lie on this sphere ...
+    radius_tolerance_mm: float = 10.0    # ... within this
 
 
 @dataclass(frozen=True)
@@ -110,6 +112,17 @@ class LabRigConfig:
     def trigger_latency_us(self) -> int:
         """How much longer than its exposure each step keeps its LED lit."""
         return max((c.trigger_latency_us for c in self.cameras.values()), default=0)
+
+    def led_geometry(self):
+        """The geometry file's checked LED positions (:mod:`dome_host.rigs.led_geometry`), or None
+        when the LED directions come from the daily calibration; UsageError when the file is wrong."""
+        from dome_host.rigs.led_geometry import read_led_geometry
+
+        path = self.geometry_path()
+        if path is None:
+            return None
+        return read_led_geometry(path, self.leds.channels, self.leds.dome_radius_mm,
+                                 self.leds.radius_tolerance_mm)
 
     def geometry_path(self) -> Path | None:
         if self.leds.geometry == "calibration":
@@ -234,7 +247,13 @@ def _leds(t: _Table, n_leds: int) -> LedConfig:
         raise t.error(f"LED channel {bad[0]} is outside 0..{n_leds - 1}")
     if len(set(channels)) != len(channels):
         raise t.error("an LED channel is listed twice")
-    cfg = LedConfig(tuple(channels), geometry=t.get("geometry", str))
+    geometry = t.get("geometry", str)
+    if geometry == "calibration":
+        radius, tolerance = t.get("dome_radius_mm", float, None, lo=1.0, hi=10_000.0), 10.0
+    else:
+        radius = t.get("dome_radius_mm", float, lo=1.0, hi=10_000.0)
+        tolerance = t.get("radius_tolerance_mm", float, 10.0, lo=0.1, hi=radius / 2)
+    cfg = LedConfig(tuple(channels), geometry=geometry, dome_radius_mm=radius, radius_tolerance_mm=tolerance)
     t.done()
     return cfg
 
