@@ -4,6 +4,9 @@ rig check says about a wrong serial path, a wrong schema hash and a missing came
 The schema-hash case needs a controller built from another ``commands.toml``;
 instead a small controller at the far end of a real pty answers ``identify``
 with another hash (the real McuLink, pyserial and rig check run on this side).
+The HID controller link is tested at hidapi's boundary: ``hid.device`` is
+replaced by :class:`HidBridge`, which does a USB HID interface's part (one
+frame per 64-byte report) in front of the native firmware's link.
 The QEMU + fake GigE end-to-end test is tests/test_lab_rig_qemu.py.
 """
 
@@ -15,6 +18,7 @@ import re
 import signal
 import subprocess
 import threading
+import time
 import tomllib
 
 import pytest
@@ -22,7 +26,7 @@ import pytest
 from dome_host.cli import build_parser, main
 from dome_host.errors import UsageError
 from dome_host.protocol import FrameDecoder, decode_command, encode_frame, encode_message
-from dome_host.protocol.dictionary import PROTOCOL_VERSION, SCHEMA_HASH
+from dome_host.protocol.dictionary import CONSTANTS, PROTOCOL_VERSION, SCHEMA_HASH
 from dome_host.rigs.lab_config import parse_lab_config
 from dome_host.rigs.providers import parse_options, rig_spec
 
@@ -231,11 +235,70 @@ def native_controller(tmp_path):
         proc.wait(timeout=5)
 
 
-@pytest.mark.parametrize("link", ["serial", "can"])
-def test_rig_check_reaches_the_controller_over_serial_and_can(tmp_path, capsys, native_controller, link):
+class HidBridge:
+    """``hid.device`` as the cython hidapi binding has it, its far end the native firmware's link.
+
+    What a controller's USB HID interface does with reports, done here: each
+    65-byte output report (id 0, one frame, zero padding) gives its frame to
+    the firmware's byte stream; the firmware's answers are cut into frames and
+    each is sent back as one zero-padded 64-byte input report.  Only hidapi
+    and the USB stack are replaced: the host's HidPort, McuLink and rig check
+    and the firmware's protocol are the real ones.
+    """
+
+    def __init__(self, pty: str):
+        import serial
+        from dome_host.mcu._packets import FrameCutter
+
+        self.pty, self.serial_cls, self.cutter = pty, serial.Serial, FrameCutter()
+        self.port, self.pending, self.opened_with, self.reports = None, [], None, {"in": 0, "out": 0}
+
+    def open(self, vendor_id, product_id, serial_number=None):
+        self.opened_with = (vendor_id, product_id)
+        if (vendor_id, product_id) != (CONSTANTS["usb_vid"], CONSTANTS["usb_pid"]):
+            raise OSError("open failed")          # what hidapi says when no such device is plugged in
+        self.port = self.serial_cls(self.pty, timeout=0)
+
+    def write(self, report):
+        report = bytes(report)
+        assert len(report) == 65 and report[0] == 0, "report id 0 + 64 bytes"
+        n = report[1]
+        assert not any(report[1 + n:]), "one frame, then zero padding"
+        self.port.write(report[1:1 + n])
+        self.reports["out"] += 1
+        return len(report)
+
+    def read(self, max_length, timeout_ms=0):
+        assert max_length == 64 and timeout_ms > 0, "HidPort never blocks in read"
+        deadline = time.monotonic() + timeout_ms / 1000
+        while not self.pending and time.monotonic() < deadline:
+            self.pending += self.cutter.feed(self.port.read(256))
+            if not self.pending:
+                time.sleep(0.001)
+        if not self.pending:
+            return []
+        frame = self.pending.pop(0)
+        self.reports["in"] += 1
+        return list(frame + bytes(64 - len(frame)))
+
+    def close(self):
+        self.port.close()
+
+
+@pytest.mark.parametrize("link", ["serial", "can", "hid"])
+def test_rig_check_reaches_the_controller_over_serial_can_and_hid(tmp_path, capsys, native_controller, link,
+                                                                   monkeypatch):
     text = MINIMAL.replace("/dev/video0", str(tmp_path / "video7"))
+    bridge = None
     if link == "serial":
         text = text.replace("/dev/ttyACM0", native_controller["serial"])
+    elif link == "hid":
+        import hid
+
+        bridge = HidBridge(native_controller["serial"])
+        monkeypatch.setattr(hid, "device", lambda: bridge)
+        text = text.replace('device = "/dev/ttyACM0"', "")
+        text = text.replace('link = "serial"', 'link = "hid"\nvendor_id = 0x1209\nproduct_id = 0x0001')
     else:
         text = text.replace('link = "serial"\ndevice = "/dev/ttyACM0"',
                             f'link = "can"\ncan_interface = "slcan"\ncan_channel = "{native_controller["slcan"]}"')
@@ -247,3 +310,20 @@ def test_rig_check_reaches_the_controller_over_serial_and_can(tmp_path, capsys, 
     assert _line(out, "controller")[0].startswith("ok ") and f"{link} link" in _line(out, "controller")[0]
     assert _line(out, "schema hash")[0].startswith("ok ")
     assert _line(out, "camera cam0")[0].startswith("NO ")
+    if bridge is not None:      # identify, the clock mapping's exchanges, status: each one report each way
+        assert bridge.opened_with == (0x1209, 0x0001) and bridge.reports["out"] >= 10
+        assert bridge.reports["in"] >= bridge.reports["out"] - 1
+
+
+def test_rig_check_names_an_hid_controller_that_is_not_plugged_in(tmp_path, capsys, monkeypatch):
+    import hid
+
+    bridge = HidBridge("/nonexistent")
+    monkeypatch.setattr(hid, "device", lambda: bridge)
+    text = MINIMAL.replace("/dev/video0", str(tmp_path / "video7")).replace('device = "/dev/ttyACM0"', "")
+    path = tmp_path / "lab.toml"
+    path.write_text(text.replace('link = "serial"', 'link = "hid"\nproduct_id = 0x00ff'))
+    rc = main(["rig", "check", "--config", str(path)])
+    line, todo = _line(capsys.readouterr().out, "controller")
+    assert rc == 10 and line.startswith("NO ") and "hid link USB 1209:00ff" in line and "USB HID" in line
+    assert "[controller] in" in todo
