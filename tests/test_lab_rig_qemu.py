@@ -25,6 +25,7 @@ import contextlib
 import importlib.util
 import io
 import json
+import math
 import os
 import pathlib
 import re
@@ -49,6 +50,8 @@ LATENCY_US = 65_000
 # A step whose camera has not yet answered the previous trigger is skipped and
 # re-shot; on a loaded machine the fakes lag, so allow more repair passes.
 REPAIR_PASSES = 4
+DOME_RADIUS_MM = 1000.0
+CAL_EXPOSURE_MIN_US = 50          # the daily bracket starts at 50 us
 
 pytestmark = pytest.mark.slow
 
@@ -153,10 +156,68 @@ def _inner(workdir: pathlib.Path) -> dict:
             ledger = pathlib.Path(session) / "events.jsonl"
             out["events"] = [json.loads(ln) for ln in ledger.read_text().splitlines() if ln.strip()]
             out["manifest"] = json.loads((pathlib.Path(session) / "session.json").read_text())
+        out.update(_calibrate(workdir, pty))
     finally:
         qemu.terminate()
         qemu.wait(timeout=5)
     return out
+
+
+def led_geometry_csv(radius_mm: float = DOME_RADIUS_MM) -> str:
+    """The three LEDs on the dome's sphere, by elevation and azimuth."""
+    rows = []
+    for k, ch in enumerate(LEDS):
+        el, az = math.radians(20 + 15 * k), math.radians(-40 + 40 * k)
+        rows.append(f"{ch},{radius_mm * math.cos(el) * math.sin(az):.2f},"
+                    f"{-radius_mm * math.cos(el) * math.cos(az):.2f},{radius_mm * math.sin(el):.2f}\n")
+    return "channel,x_mm,y_mm,z_mm\n" + "".join(rows)
+
+
+def _calibrate_run(store: pathlib.Path, config: pathlib.Path, answers: str | None, verb: str = "daily"):
+    """``dome calibrate VERB --rig-config``, the technician's Enter presses read from ``answers``
+    (None: the input is closed, nobody is there)."""
+    saved = sys.stdin
+    sys.stdin = io.StringIO(answers or "")
+    try:
+        t0 = time.monotonic()
+        run = _dome("calibrate", verb, "--store", str(store), "--rig-config", str(config))
+    finally:
+        sys.stdin = saved
+    return {"rc": run.returncode, "stdout": run.stdout[-4000:], "stderr": run.stderr[-4000:],
+            "s": time.monotonic() - t0}
+
+
+def _calibrate(workdir: pathlib.Path, pty: str) -> dict:
+    out = {}
+    (workdir / "leds.csv").write_text(led_geometry_csv())
+    text = rig_toml(pty, ADDRESSES).replace("exposure_min_us = 100\n", f"exposure_min_us = {CAL_EXPOSURE_MIN_US}\n")
+    with_file = workdir / "cal.toml"
+    with_file.write_text(text.replace('geometry = "calibration"',
+                                      f'geometry = "leds.csv"\ndome_radius_mm = {DOME_RADIUS_MM}'))
+    out["calibrate"] = _calibrate_run(workdir / "cal-store", with_file, "\n" * 20)
+    out["calibrate_nobody"] = _calibrate_run(workdir / "cal-store-2", with_file, None)
+    no_file = workdir / "cal-no-geometry.toml"
+    no_file.write_text(text)
+    out["calibrate_no_geometry"] = _calibrate_run(workdir / "cal-store-3", no_file, "\n" * 20)
+    failed = sorted((workdir / "cal-store" / "calibration").glob("*-failed"))
+    out["calibrate_record"] = json.loads((failed[-1] / "qc.json").read_text()) if failed else None
+    out["lit"] = _lit_capture(with_file)
+    return out
+
+
+def _lit_capture(config: pathlib.Path) -> dict:
+    """Two cameras' frames under one LED through the lab calibration rig: one controller plan."""
+    from dome_host.session.lab_calibration import open_lab_calibration_rig
+
+    asked = []
+    with open_lab_calibration_rig(config, ask=asked.append) as rig:
+        design = rig.design()
+        rig.place("fluorilon")
+        frames = {c: rig.capture(c, [1.5e-3, 6e-3], LEDS[1]).shape for c in ("cam1", "cam0")}
+        return {"shapes": frames, "captures": rig.captures, "asked": asked,
+                "design": {"cameras": design.cameras, "leds": sorted(design.led_positions_mm),
+                           "reference": design.reference_camera,
+                           "radius_mm": [float(math.dist(p, (0, 0, 0))) for p in design.led_positions_mm.values()]}}
 
 
 # -- the tests, outside ----------------------------------------------------------------------
@@ -189,6 +250,41 @@ def _clock_only(failed: list[str]) -> bool:
     rms can exceed the 200 us a real controller keeps: that check may fail here
     and only that one."""
     return all(re.match(r"NO\s+clock\b", ln) for ln in failed)
+
+
+def test_dome_calibrate_runs_the_radiometry_step_on_the_lab_rig(report):
+    cal = report["calibrate"]
+    # The caps and the diffusers were asked for, every camera's dark frames and 33-exposure
+    # flat bracket came through the controller, and the radiometry judged them: the fake
+    # cameras' pixels do not grow with exposure, which is what it must refuse.
+    assert "put the lens cap on every camera" in cal["stdout"] and "diffuser cap" in cal["stdout"]
+    assert cal["rc"] == 3 and "calibration FAILED at step radiometry" in cal["stderr"], cal
+    for cam in ("cam0", "cam1", "cam2"):
+        assert f"{cam}: only 0 exposures of the flat-field bracket are between black and saturation" in cal["stderr"]
+    assert "check that lens caps and diffusers are on as asked" in cal["stderr"]
+    assert report["calibrate_record"]["failed_step"] == "radiometry"
+
+
+def test_dome_calibrate_on_the_lab_rig_says_what_it_lacks(report):
+    nobody = report["calibrate_nobody"]
+    assert nobody["rc"] == 3 and "no answer to: put the lens cap" in nobody["stderr"]
+    assert "needs a technician at the dome" in nobody["stderr"]
+    bare = report["calibrate_no_geometry"]
+    assert bare["rc"] == 2 and "needs the LEDs' nominal positions" in bare["stderr"]
+    assert "give [leds] geometry = FILE and dome_radius_mm" in bare["stderr"]
+
+
+def test_the_lab_calibration_rig_lights_one_led_for_every_camera_at_once(report):
+    lit = report["lit"]
+    assert lit["asked"] == ["put the Fluorilon target on fixture position 'the head position', white face "
+                            "to the cameras; work light off, dome closed"]
+    assert lit["shapes"] == {"cam1": [2, 48, 64, 1], "cam0": [2, 48, 64, 1]}
+    assert lit["captures"] == 1                 # cam0's frames came from the plan cam1 asked for
+    design = lit["design"]
+    assert design["leds"] == list(LEDS) and design["reference"] == "cam0"
+    assert design["cameras"]["cam2"] == {"width": 64, "height": 48, "bit_depth": 16, "trigger_line": 2}
+    # written to 2 decimals: 0.01 mm per coordinate
+    assert all(abs(r - DOME_RADIUS_MM) < 0.05 for r in design["radius_mm"])
 
 
 def test_rig_check_passes_on_the_emulated_rig(report):

@@ -57,3 +57,14 @@ def test_a_software_triggered_plan_keeps_each_led_lit_for_exposure_plus_budget()
     with pytest.raises(UsageError, match=r"trigger latency budget 60000 \(86000 us\) does not fit") as err:
         CapturePlan(leds=(0,), exposures_us=(24_000,), trigger_lines={"a": 0}, trigger_latency_us=60_000).validate()
     assert "frame period of at least 87000 us" in err.value.hint
+
+
+def test_a_no_led_step_is_a_dark_step_that_still_triggers_every_camera():
+    from dome_host.protocol.states import NO_LED
+
+    plan = CapturePlan(leds=(NO_LED,), exposures_us=(200, 200), trigger_lines={"a": 0, "b": 3},
+                       trigger_latency_us=1_000)
+    plan.validate()
+    steps = plan.controller_steps()
+    assert [s.is_dark for s in steps] == [True, True]
+    assert all(s.level == 0 and s.trigger_mask == 0b1001 and s.exposure_us == 1_200 for s in steps)

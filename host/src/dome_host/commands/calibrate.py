@@ -6,14 +6,16 @@ rest from the set in force; ``report`` writes the QC page; ``status`` says
 whether capture may use the set in force (ok, stale or missing).
 
 The rig comes from a provider in the ``dome.calibration_rigs`` entry-point group
-(``--sim`` is the provider named ``sim``) or from ``--rig module:factory``;
+(``--sim`` is the provider named ``sim``) or from ``--rig module:factory``, or
+is the lab's hardware rig, ``--rig-config FILE``
+(:mod:`dome_host.session.lab_calibration`: the technician places each target);
 provider options are given as ``--rig-opt key=value`` (values are JSON,
 else strings), the spelling of every noun.  The host never imports the simulators.
 """
 
 from __future__ import annotations
 
-import json
+import contextlib
 from pathlib import Path
 
 from dome_host.commands.options import add_store_argument, existing_store, writable_folder
@@ -39,6 +41,9 @@ def register(nouns) -> None:
         sub.add_argument("--rig", help="rig provider: an entry-point name of group dome.calibration_rigs, or module:factory")
         sub.add_argument("--rig-opt", action="append", default=[], metavar="KEY=VALUE",
                          help="option passed to the rig provider (repeatable)")
+        sub.add_argument("--rig-config", type=Path, default=None, metavar="FILE",
+                         help="the lab's hardware rig described by FILE (template in docs/hardware-backends.md); "
+                              "the technician is asked to place each target")
         sub.set_defaults(handler=_run)
     rep = verbs.add_parser("report", help="write the QC page (HTML) of the set in force")
     add_store_argument(rep)
@@ -49,11 +54,25 @@ def register(nouns) -> None:
     st.set_defaults(handler=_status)
 
 
+def _lab_rig(args, store: Path):
+    from dome_host.session.lab_calibration import FIBER_NOT_BUILT, open_lab_calibration_rig
+    if args.sim or args.rig or args.rig_opt:
+        raise UsageError("--rig-config describes the lab rig: it cannot go with --sim, --rig or --rig-opt",
+                         hint="give either --sim, or --rig-config FILE")
+    if args.verb == "fiber":
+        raise UsageError(FIBER_NOT_BUILT, hint="nothing was calibrated; `dome calibrate cameras` and "
+                         "`dome calibrate lights` run on the lab rig")
+    from dome_host.rigs.lab_config import load_lab_config
+    if args.verb == "daily" and load_lab_config(args.rig_config).fiber is not None:
+        print(f"note: {FIBER_NOT_BUILT}; the fiber step is skipped", flush=True)
+    return open_lab_calibration_rig(args.rig_config, store)
+
+
 def _rig(args):
     from dome_calibration.rig import RigNotFound, load_rig
     name = args.rig or ("sim" if args.sim else None)
     if name is None:
-        raise UsageError("say which rig to calibrate: --sim, or --rig NAME|module:factory",
+        raise UsageError("say which rig to calibrate: --sim, --rig-config FILE, or --rig NAME|module:factory",
                          hint="the hardware rig provider is installed as an entry point of group dome.calibration_rigs")
     try:
         return load_rig(name, **parse_options(args.rig_opt))
@@ -66,15 +85,16 @@ def _rig(args):
 
 def _run(args):
     from dome_calibration.daily import run_daily
-    rig = _rig(args)
     store = Path(args.store)
-    writable_folder(store / "calibration", "nothing was calibrated; the set in force is unchanged")
-    only = VERBS[args.verb]
-    print(f"calibrating ({args.verb}) into {store / 'calibration'}", flush=True)
-    try:
-        ok, results, folder = run_daily(rig, store, only=only, echo=lambda s: print(s, flush=True))
-    except FileNotFoundError as exc:
-        raise DomeError(str(exc), hint="run `dome calibrate daily` first")
+    with contextlib.ExitStack() as stack:
+        rig = stack.enter_context(_lab_rig(args, store)) if args.rig_config is not None else _rig(args)
+        writable_folder(store / "calibration", "nothing was calibrated; the set in force is unchanged")
+        only = VERBS[args.verb]
+        print(f"calibrating ({args.verb}) into {store / 'calibration'}", flush=True)
+        try:
+            ok, results, folder = run_daily(rig, store, only=only, echo=lambda s: print(s, flush=True))
+        except FileNotFoundError as exc:
+            raise DomeError(str(exc), hint="run `dome calibrate daily` first")
     total = sum(r.wall_s for r in results)
     warnings = sum(len(r.warnings) for r in results)
     if not ok:

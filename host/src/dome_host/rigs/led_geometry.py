@@ -20,7 +20,7 @@ an error naming the file, the row and what to do, that
   dome centre, where the subject's head is) within the config's tolerance.
 
 The daily calibration takes these as the LEDs' nominal positions
-(:mod:`dome_host.rigs.lab_calibration`); it measures the real ones.
+(:mod:`dome_host.session.lab_calibration`); it measures the real ones.
 """
 
 from __future__ import annotations

@@ -32,6 +32,9 @@ class StepMeaning:
 
 @dataclass(frozen=True)
 class CapturePlan:
+    """``leds`` are channels, or ``NO_LED`` for a step that lights none (the calibration's dark
+    frames and work-light frames), its cameras triggered all the same."""
+
     leds: tuple[int, ...]
     exposures_us: tuple[int, ...]
     trigger_lines: dict = field(default_factory=dict)   # camera name -> trigger line 0..15
@@ -48,8 +51,8 @@ class CapturePlan:
             raise UsageError("the plan lights no LED")
         if len(set(self.leds)) != len(self.leds):
             raise UsageError("the plan lights an LED twice in one pass")
-        if any(not 0 <= led < N_LEDS for led in self.leds):
-            raise UsageError(f"LED channels run from 0 to {N_LEDS - 1}")
+        if any(not (0 <= led < N_LEDS or led == NO_LED) for led in self.leds):
+            raise UsageError(f"LED channels run from 0 to {N_LEDS - 1} ({NO_LED}: no LED, a dark step)")
         if not self.exposures_us or any(e <= 0 for e in self.exposures_us):
             raise UsageError("the plan needs at least one positive exposure")
         if not self.trigger_lines:
@@ -85,7 +88,9 @@ class CapturePlan:
 
     def controller_steps(self, meanings: list[StepMeaning] | None = None) -> list[PlanStep]:
         meanings = self.meanings() if meanings is None else meanings
-        return [PlanStep(led=m.led, level=self.level, settle_us=self.settle_us,
+        return [PlanStep.dark(self.settle_us, m.exposure_us + self.trigger_latency_us, self.frame_period_us,
+                              self.trigger_mask) if m.led == NO_LED else
+                PlanStep(led=m.led, level=self.level, settle_us=self.settle_us,
                          exposure_us=m.exposure_us + self.trigger_latency_us, period_us=self.frame_period_us,
                          trigger_mask=self.trigger_mask) for m in meanings]
 
