@@ -41,6 +41,7 @@ ELF = pathlib.Path(os.environ.get("FACEDOME_STM32_ELF", ROOT / "build" / "stm32"
 QEMU = shutil.which("qemu-system-arm")
 FAKE = "arv-fake-gv-camera-0.8"
 ADDRESSES = ["127.0.0.2", "127.0.0.3", "127.0.0.4"]
+FIBER_ADDRESS = "127.0.0.5"       # the fiber head's camera
 LEDS = (0, 5, 9)
 EXPOSURES_US = (4_000, 12_000)
 # The fake camera polls its software trigger at 25 Hz: a trigger waits up to
@@ -77,6 +78,22 @@ roi_px = [0, 0, 64, 48]
 exposure_min_us = 100
 exposure_max_us = 100000
 """ for i, a in enumerate(addresses))
+    fiber = f"""
+[fiber]
+setpoint_kpa = 5.0
+settle_ms = 500
+
+[fiber.camera]
+backend = "aravis"
+address = "{FIBER_ADDRESS}"
+serial = "LABF0"
+pixel_format = "Mono16"
+roi_px = [0, 0, 64, 48]
+trigger = "software"
+trigger_latency_us = {latency_us}
+exposure_min_us = 1000
+exposure_max_us = 40000000
+"""
     return f"""name = "qemu and fake GigE cameras"
 
 [controller]
@@ -87,7 +104,7 @@ baud = 1000000
 [leds]
 channels = [{", ".join(map(str, LEDS))}]
 geometry = "calibration"
-{cams}"""
+{cams}{fiber}"""
 
 
 def _dome(*argv: str) -> subprocess.CompletedProcess:
@@ -124,7 +141,8 @@ def _inner(workdir: pathlib.Path) -> dict:
     out: dict = {}
     for i, address in enumerate(ADDRESSES):
         netns.spawn_tied([FAKE, "-i", address, "-s", f"LAB{i:02d}"])
-    unbound = netns.wait_udp_bound([(a, 3956) for a in ADDRESSES], timeout_s=10)
+    netns.spawn_tied([FAKE, "-i", FIBER_ADDRESS, "-s", "LABF0"])
+    unbound = netns.wait_udp_bound([(a, 3956) for a in [*ADDRESSES, FIBER_ADDRESS]], timeout_s=10)
     assert not unbound, f"fake cameras did not start: {unbound}"
     qemu, pty = _boot_qemu(netns)
     try:
@@ -157,6 +175,8 @@ def _inner(workdir: pathlib.Path) -> dict:
             out["events"] = [json.loads(ln) for ln in ledger.read_text().splitlines() if ln.strip()]
             out["manifest"] = json.loads((pathlib.Path(session) / "session.json").read_text())
         out.update(_calibrate(workdir, pty))
+        if session:
+            out["fiber"] = _fiber(workdir, good, pathlib.Path(session))
     finally:
         qemu.terminate()
         qemu.wait(timeout=5)
@@ -205,6 +225,17 @@ def _calibrate(workdir: pathlib.Path, pty: str) -> dict:
     return out
 
 
+def _fiber(workdir: pathlib.Path, config: pathlib.Path, session: pathlib.Path) -> dict:
+    """``dome fiber measure --rig-config``: the head's pump loop runs in the STM32 image."""
+    t0 = time.monotonic()
+    run = _dome("fiber", "measure", "--site", "forehead", "--session", str(session), "--rig-config", str(config),
+                "--fiber-calibration", str(workdir / "fiber-calibration.json"))
+    trace = session / "fiber" / "forehead-aborted-suction.csv"
+    return {"rc": run.returncode, "stdout": run.stdout[-3000:], "stderr": run.stderr[-3000:],
+            "s": time.monotonic() - t0, "trace": trace.read_text() if trace.is_file() else None,
+            "site_folder": (session / "fiber" / "forehead").exists()}
+
+
 def _lit_capture(config: pathlib.Path) -> dict:
     """Two cameras' frames under one LED through the lab calibration rig: one controller plan."""
     from dome_host.session.lab_calibration import open_lab_calibration_rig
@@ -232,9 +263,13 @@ def report(tmp_path_factory) -> dict:
         pytest.skip(reason)
     pytest.importorskip("gi")
     workdir = tmp_path_factory.mktemp("lab")
+    # the fiber head's factory calibration (layout and throughput as delivered), for `dome fiber measure`
+    from dome_sim.sensor_head.head import SensorHeadSim
+    from dome_sim.sim_rig import FIBER_HEAD
+    SensorHeadSim(rng=1, n_photons=2000, **FIBER_HEAD).write_calibration(workdir / "fiber-calibration.json")
     t0 = time.monotonic()
     run = netns.run_in_netns([sys.executable, str(pathlib.Path(__file__).resolve()), "--inner", str(workdir)],
-                             ADDRESSES, timeout_s=240)
+                             [*ADDRESSES, FIBER_ADDRESS], timeout_s=300)
     assert run.returncode == 0, f"namespace run failed:\n{run.stdout[-3000:]}\n{run.stderr[-4000:]}"
     out = json.loads(run.stdout.strip().splitlines()[-1])
     out["total_s"] = time.monotonic() - t0
@@ -259,6 +294,7 @@ def test_dome_calibrate_runs_the_radiometry_step_on_the_lab_rig(report):
     # cameras' pixels do not grow with exposure, which is what it must refuse.
     assert "put the lens cap on every camera" in cal["stdout"] and "diffuser cap" in cal["stdout"]
     assert cal["rc"] == 3 and "calibration FAILED at step radiometry" in cal["stderr"], cal
+    assert "note: calibrating the lab's fiber head is not built yet" in cal["stdout"]
     for cam in ("cam0", "cam1", "cam2"):
         assert f"{cam}: only 0 exposures of the flat-field bracket are between black and saturation" in cal["stderr"]
     assert "check that lens caps and diffusers are on as asked" in cal["stderr"]
@@ -292,8 +328,25 @@ def test_rig_check_passes_on_the_emulated_rig(report):
     failed = _failed_checks(check["stdout"])
     assert check["rc"] == (10 if failed else 0) and _clock_only(failed), check
     for name in ("config", "controller", "schema hash", "camera cam0", "camera cam1", "camera cam2",
-                 "camera cam2 trigger", "leds"):
+                 "camera cam2 trigger", "leds", "fiber head", "fiber camera"):
         assert re.search(rf"^ok\s+{re.escape(name)}\b", check["stdout"], re.M), (name, check["stdout"])
+
+
+def test_dome_fiber_measure_runs_the_heads_pump_loop_in_the_stm32_image(report):
+    # qemu's ADC reads 0 kPa, so the membrane never seals: the firmware's pump loop pumps,
+    # reports a leak after its reach timeout (4 s + settle), latches the shutdown with the
+    # vent open; the host says so, stores nothing of the site and keeps the suction trace.
+    fiber = report["fiber"]
+    assert fiber["rc"] == 13, fiber
+    assert "forehead: vacuum did not settle" in fiber["stderr"]
+    assert "the controller reported leak" in fiber["stderr"] and "the vent open" in fiber["stderr"]
+    assert "re-seat the sensor head" in fiber["stderr"]
+    assert not fiber["site_folder"]
+    rows = [ln.split(",") for ln in fiber["trace"].splitlines()[1:]]
+    assert rows and {r[2] for r in rows} <= {"pumping", "leak", "idle"} and rows[0][2] == "pumping"
+    assert all(float(r[1]) == 0.0 for r in rows)        # what qemu's ADC gives
+    # the leak came from the firmware's reach timeout, before the host's own 10 s wait ran out
+    assert 4.0 < float(rows[-1][0]) < 9.0, rows[-1]
 
 
 def test_rig_check_names_a_missing_camera_with_what_to_do(report):

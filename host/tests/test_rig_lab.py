@@ -136,6 +136,16 @@ def test_rig_config_selects_the_lab_provider_on_every_command_that_takes_sim():
     args = parser.parse_args(["capture", "run", "--subject", "S0042", "--sim", "--rig-config", "x.toml"])
     with pytest.raises(UsageError, match="cannot go with --sim"):
         rig_spec(args)
+    for verb in ("daily", "lights", "cameras", "fiber"):      # the calibration's rigs are another group
+        args = parser.parse_args(["calibrate", verb, "--rig-config", "/etc/facedome/lab.toml"])
+        assert str(args.rig_config) == "/etc/facedome/lab.toml"
+
+
+def test_dome_calibrate_refuses_what_the_lab_rig_cannot_do_before_opening_it(tmp_path, capsys):
+    rc = main(["calibrate", "fiber", "--store", str(tmp_path), "--rig-config", str(tmp_path / "none.toml")])
+    assert rc == 2 and "calibrating the lab's fiber head is not built yet" in capsys.readouterr().err
+    rc = main(["calibrate", "daily", "--sim", "--store", str(tmp_path), "--rig-config", "x.toml"])
+    assert rc == 2 and "cannot go with --sim" in capsys.readouterr().err
 
 
 def test_an_unreadable_rig_config_exits_2_naming_the_file(tmp_path, capsys):

@@ -19,7 +19,7 @@ from dome_host.devices.camera import TriggerInfo, TriggerMode
 from dome_host.devices.discovery import open_cameras
 from dome_host.errors import DomeError, ProtocolMismatch
 from dome_host.mcu.link import shutdown_text
-from dome_host.protocol.dictionary import SCHEMA_HASH, STATES
+from dome_host.protocol.dictionary import PUMP_STATES, SCHEMA_HASH, STATES
 from dome_host.rigs.lab import identify, open_camera, open_interlocks, open_link
 from dome_host.rigs.lab_config import LabRigConfig, load_lab_config
 
@@ -166,7 +166,7 @@ def fiber_checks(cfg: LabRigConfig, link, stack: contextlib.ExitStack) -> list[C
     if link is not None:
         try:
             pump = link.call("pump_status")
-            out.append(Check("fiber head", True, f"pump state {pump['state']}, vent "
+            out.append(Check("fiber head", True, f"pump {PUMP_STATES.get(pump['state'], pump['state'])}, vent "
                              f"{'open' if pump['vent_open'] else 'closed'}"))
         except DomeError as err:
             out.append(_failed("fiber head", err))

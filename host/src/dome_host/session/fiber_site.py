@@ -21,6 +21,9 @@ from pathlib import Path
 
 from dome_host.errors import DomeError, SafetyShutdown, UsageError
 from dome_host.mcu.sensor_head import McuSensorHead
+from dome_host.mcu.link import shutdown_text
+from dome_host.protocol.dictionary import PUMP_EVENTS, SHUTDOWN_REASONS
+from dome_host.protocol.states import ControllerState
 
 SITES = ("forehead", "cheek", "chin")
 FIBER_CALIBRATION_FILE = "fiber-sensor.json"     # written by the daily calibration's fiber step
@@ -93,6 +96,9 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
                          hint="run 'dome calibrate fiber' for a new one; nothing was measured") from exc
     head = handle.sensor_head
     head.setpoint_kpa = setpoint_kpa
+    lapsed = _clear_lapsed_heartbeat(head.link)
+    if lapsed:
+        progress(f"  controller: cleared its latched shutdown ({lapsed})")
     site_dir = session / "fiber" / site
     if site_dir.exists():
         raise UsageError(f"{site} was already measured in this session ({site_dir}); it is kept",
@@ -112,8 +118,11 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
         status = _make_safe(head)
         kept = session / "fiber" / f"{site}-aborted-suction.csv"
         _write_trace(kept, rows)
+        event = getattr(head, "last_event", None)
+        said = next((text for name, text in PUMP_EVENTS.values() if name == event), None)
         raise SafetyShutdown(
-            f"{site}: {exc}; the source LED is off, the pump off, the vent "
+            f"{site}: {exc}" + (f" (the controller reported {event}: {said})" if said else "")
+            + "; the source LED is off, the pump off, the vent "
             f"{'open' if status.vent_open else 'NOT open: check the head'}",
             hint=f"re-seat the sensor head, clear the shutdown ('dome doctor') and measure {site} again; "
                  f"nothing of this site was stored, its suction trace is in {kept}") from exc
@@ -129,6 +138,18 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
              "; ".join(f"{m}: " + ", ".join(f"{x:.3f}" for x in v) for m, v in out.items()))
     return {"site": site, "folder": str(site_dir), "sigma_tr": out,
             "brackets": int(len(result.brackets.exposures_s))}
+
+
+def _clear_lapsed_heartbeat(link) -> str | None:
+    """Clear a shutdown latched because the last command's heartbeat stopped when it closed the
+    link (every command does; a capture clears it too); any other shutdown is left for the
+    technician, and the pump's refusal says which.  What was cleared, or None."""
+    status = link.status()
+    if status["state"] != ControllerState.SHUTDOWN or SHUTDOWN_REASONS.get(
+            status["shutdown_reason"], ("",))[0] != "heartbeat_lost":
+        return None
+    link.clear_shutdown()
+    return shutdown_text(status["shutdown_reason"])
 
 
 def _make_safe(head: McuSensorHead):
