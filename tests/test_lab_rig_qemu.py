@@ -238,12 +238,13 @@ def _fiber(workdir: pathlib.Path, config: pathlib.Path, session: pathlib.Path) -
 
 def _lit_capture(config: pathlib.Path) -> dict:
     """Two cameras' frames under one LED through the lab calibration rig: one controller plan."""
+    from dome_calibration.targets import FLUORILON_POSES
     from dome_host.session.lab_calibration import open_lab_calibration_rig
 
     asked = []
     with open_lab_calibration_rig(config, ask=asked.append) as rig:
         design = rig.design()
-        rig.place("fluorilon")
+        rig.place("fluorilon", FLUORILON_POSES[0])
         frames = {c: rig.capture(c, [1.5e-3, 6e-3], LEDS[1]).shape for c in ("cam1", "cam0")}
         return {"shapes": frames, "captures": rig.captures, "asked": asked,
                 "design": {"cameras": design.cameras, "leds": sorted(design.led_positions_mm),
@@ -299,6 +300,9 @@ def test_dome_calibrate_runs_the_radiometry_step_on_the_lab_rig(report):
         assert f"{cam}: only 0 exposures of the flat-field bracket are between black and saturation" in cal["stderr"]
     assert "check that lens caps and diffusers are on as asked" in cal["stderr"]
     assert report["calibrate_record"]["failed_step"] == "radiometry"
+    step = next(ln for ln in cal["stdout"].splitlines() if ln.startswith("[FAIL] radiometry"))
+    print(f"lab calibration: {step.split(':', 1)[0]} for 3 cameras x 39 frames through the controller; "
+          f"command {cal['s']:.1f} s; fiber measure command {report['fiber']['s']:.1f} s")
 
 
 def test_dome_calibrate_on_the_lab_rig_says_what_it_lacks(report):
@@ -312,8 +316,8 @@ def test_dome_calibrate_on_the_lab_rig_says_what_it_lacks(report):
 
 def test_the_lab_calibration_rig_lights_one_led_for_every_camera_at_once(report):
     lit = report["lit"]
-    assert lit["asked"] == ["put the Fluorilon target on fixture position 'the head position', white face "
-                            "to the cameras; work light off, dome closed"]
+    assert lit["asked"] == ["put the Fluorilon target on fixture position 'centre' (centre 0, 0, 0 mm, facing "
+                            "+0.00, +0.00, +1.00), white face to the cameras; work light off, dome closed"]
     assert lit["shapes"] == {"cam1": [2, 48, 64, 1], "cam0": [2, 48, 64, 1]}
     assert lit["captures"] == 1                 # cam0's frames came from the plan cam1 asked for
     design = lit["design"]

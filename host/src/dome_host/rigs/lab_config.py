@@ -4,7 +4,9 @@ The file names every part the host talks to: the controller link (serial,
 USB HID or CAN), each dome camera (its backend, how it is found, its trigger:
 the controller's trigger line wired to its input, or a software trigger),
 the gpiod interlock lines, the LED channels and where their geometry comes
-from, and the fiber sensor head with its camera.  The commented template is
+from (the daily calibration's, or a file of surveyed positions on the
+``dome_radius_mm`` sphere, read by :mod:`dome_host.rigs.led_geometry`), and
+the fiber sensor head with its camera.  The commented template is
 in docs/hardware-backends.md.
 
 Strict: a key that is not known is an error naming the key and its table;

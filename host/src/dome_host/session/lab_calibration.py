@@ -42,12 +42,20 @@ from dome_host.rigs.lab_config import load_lab_config
 PROMPTS = {
     "cap": "put the lens cap on every camera and switch the work light off",
     "flat": "put the diffuser cap on every camera and switch the work light on",
-    "charuco": "mount the ChArUco board on fixture position '{where}', markers to the cameras, work light on",
-    "chart": "mount the colour chart on fixture position '{where}', patches to the cameras, work light on",
-    "fluorilon": "put the Fluorilon target on fixture position '{where}', white face to the cameras; "
-                 "work light off, dome closed",
+    "charuco": "mount the ChArUco board {where}, markers to the cameras, work light on",
+    "chart": "mount the colour chart {where}, patches to the cameras, work light on",
+    "fluorilon": "put the Fluorilon target {where}, white face to the cameras; work light off, dome closed",
     "empty": "take every target off the fixture",
 }
+
+
+def _fixture(where) -> str:
+    """A fixture position as the technician finds it on the fixture's drawing."""
+    if where is None:
+        return "at the head position"
+    c, n = np.asarray(where.centre_mm, float), np.asarray(where.normal, float)
+    return (f"on fixture position '{where.name}' (centre {c[0]:.0f}, {c[1]:.0f}, {c[2]:.0f} mm, facing "
+            f"{n[0]:+.2f}, {n[1]:+.2f}, {n[2]:+.2f})")
 
 
 class TechnicianAbsent(DomeError):
@@ -94,7 +102,7 @@ class LabCalibrationRig:
             raise ValueError(f"unknown target {target!r}; known: {sorted(PROMPTS)}")
         self._placed += 1
         self._kept = {}
-        self.ask(PROMPTS[target].format(where=getattr(where, "name", "the head position")))
+        self.ask(PROMPTS[target].format(where=_fixture(where)))
 
     def capture(self, camera: str, exposures_s, light: int | None) -> np.ndarray:
         if camera not in self.handle.cameras:
