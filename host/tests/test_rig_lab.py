@@ -141,6 +141,17 @@ def test_rig_config_selects_the_lab_provider_on_every_command_that_takes_sim():
         assert str(args.rig_config) == "/etc/facedome/lab.toml"
 
 
+def test_dome_fiber_measure_refuses_a_lab_rig_without_a_head_before_opening_it(tmp_path, capsys):
+    session = tmp_path / "ses"
+    session.mkdir()
+    (session / "session.json").write_text('{"subject": "S0001", "calibration": {"folder": null}}')
+    rig = _rig(tmp_path, str(tmp_path / "ttyACM9"))         # nothing answers there: it is never opened
+    rc = main(["fiber", "measure", "--site", "cheek", "--session", str(session), "--rig-config", str(rig),
+               "--fiber-calibration", str(tmp_path / "fiber.json")])
+    err = capsys.readouterr().err
+    assert rc == 2 and "has no fiber sensor head; nothing was measured" in err and "[fiber.camera]" in err
+
+
 def test_dome_calibrate_refuses_what_the_lab_rig_cannot_do_before_opening_it(tmp_path, capsys):
     rc = main(["calibrate", "fiber", "--store", str(tmp_path), "--rig-config", str(tmp_path / "none.toml")])
     assert rc == 2 and "calibrating the lab's fiber head is not built yet" in capsys.readouterr().err

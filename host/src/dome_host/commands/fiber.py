@@ -9,6 +9,7 @@ from __future__ import annotations
 from pathlib import Path
 
 from dome_host.errors import UsageError
+from dome_host.rigs.lab_config import load_lab_config
 from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
 from dome_host.session.fiber_site import SITES, calibration_path, measure_with
 
@@ -33,8 +34,12 @@ def register(nouns) -> None:
 def fiber_measure(args) -> dict:
     spec = rig_spec(args)
     calibration = calibration_path(args.session, args.fiber_calibration)
+    if args.rig_config is not None and load_lab_config(args.rig_config).fiber is None:
+        raise UsageError(f"the rig config {args.rig_config} has no fiber sensor head; nothing was measured",
+                         hint="describe the head in [fiber] and its camera in [fiber.camera] "
+                              "(docs/hardware-backends.md)")
     with open_rig(spec, parse_options(args.rig_opt)) as handle:
-        if not hasattr(handle, "fiber_camera"):
-            raise UsageError(f"the rig {spec!r} has no fiber sensor head")
+        if getattr(handle, "fiber_camera", None) is None or getattr(handle, "sensor_head", None) is None:
+            raise UsageError(f"the rig {spec!r} has no fiber sensor head; nothing was measured")
         return measure_with(handle, args.session, args.site, calibration, args.adaptive,
                             args.temperature_c, args.setpoint_kpa)
