@@ -86,9 +86,14 @@ def _rig(args):
 def _run(args):
     from dome_calibration.daily import run_daily
     store = Path(args.store)
+    kept = "nothing was calibrated; the set in force is unchanged"
     with contextlib.ExitStack() as stack:
-        rig = stack.enter_context(_lab_rig(args, store)) if args.rig_config is not None else _rig(args)
-        writable_folder(store / "calibration", "nothing was calibrated; the set in force is unchanged")
+        if args.rig_config is not None:        # the store first: opening the lab's hardware takes seconds
+            writable_folder(store / "calibration", kept)
+            rig = stack.enter_context(_lab_rig(args, store))
+        else:
+            rig = _rig(args)
+        writable_folder(store / "calibration", kept)
         only = VERBS[args.verb]
         print(f"calibrating ({args.verb}) into {store / 'calibration'}", flush=True)
         try:
