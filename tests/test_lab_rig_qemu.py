@@ -246,7 +246,10 @@ def _lit_capture(config: pathlib.Path) -> dict:
         design = rig.design()
         rig.place("fluorilon", FLUORILON_POSES[0])
         frames = {c: rig.capture(c, [1.5e-3, 6e-3], LEDS[1]).shape for c in ("cam1", "cam0")}
-        return {"shapes": frames, "captures": rig.captures, "asked": asked,
+        captures = [rig.captures]
+        rig.capture("cam1", [1.5e-3, 6e-3], LEDS[1])          # asked again: shot anew
+        captures.append(rig.captures)
+        return {"shapes": frames, "captures": captures, "asked": asked,
                 "design": {"cameras": design.cameras, "leds": sorted(design.led_positions_mm),
                            "reference": design.reference_camera,
                            "radius_mm": [float(math.dist(p, (0, 0, 0))) for p in design.led_positions_mm.values()]}}
@@ -319,7 +322,7 @@ def test_the_lab_calibration_rig_lights_one_led_for_every_camera_at_once(report)
     assert lit["asked"] == ["put the Fluorilon target on fixture position 'centre' (centre 0, 0, 0 mm, facing "
                             "+0.00, +0.00, +1.00), white face to the cameras; work light off, dome closed"]
     assert lit["shapes"] == {"cam1": [2, 48, 64, 1], "cam0": [2, 48, 64, 1]}
-    assert lit["captures"] == 1                 # cam0's frames came from the plan cam1 asked for
+    assert lit["captures"] == [1, 2]            # cam0's frames came from the plan cam1 asked for
     design = lit["design"]
     assert design["leds"] == list(LEDS) and design["reference"] == "cam0"
     assert design["cameras"]["cam2"] == {"width": 64, "height": 48, "bit_depth": 16, "trigger_line": 2}

@@ -109,7 +109,8 @@ class LabCalibrationRig:
             raise CameraUnavailable(camera, "it is not in the rig config")
         exposures_us = tuple(max(1, int(round(float(e) * 1e6))) for e in exposures_s)
         key = (self._placed, exposures_us, NO_LED if light is None else int(light))
-        if key not in self._kept:
+        served = key in self._kept and camera not in self._kept[key][0] and camera not in self._kept[key][1]
+        if key not in self._kept or served:       # asked again for frames it was given: shoot anew
             got, short = capture_frames(self.handle, key[2], exposures_us)
             self.captures += 1
             self._kept = {key: (got, short)}
