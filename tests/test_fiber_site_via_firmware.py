@@ -1,8 +1,9 @@
 """`dome fiber measure` end to end: the native firmware's pump loop, the simulated head, the fits.
 
-The skin under the simulated head is the nominal medium at the paper's
-sigma_tr_avg (0.5508, 0.9791, 1.5497 mm^-1); its profile comes from the
-independent Monte Carlo transport, never from the models being fitted.
+The skin under the simulated head at a site is the rig's skin of that site
+(``dome_sim.rigs.site_media``: drawn around the paper's Table 1, seeded by
+the rig's seed); its profile comes from the independent Monte Carlo
+transport, never from the models being fitted.
 """
 
 import json
@@ -13,10 +14,11 @@ import pytest
 from dome_host.cli import main
 from dome_host.session.fiber_site import measure_with
 from dome_host.errors import EXIT_SAFETY, SafetyShutdown
-from dome_sim.rigs import provide
+from dome_sim.rigs import provide, site_media
+from dome_sim.sim_rig import SIM_RIG
 
 pytestmark = pytest.mark.slow
-SIGMA_TR_TRUE = np.array([0.5508, 0.9791, 1.5497])
+SIGMA_TR_FOREHEAD = site_media(SIM_RIG["seed"], "forehead").sigma_tr     # what `measure` put the head on
 
 
 def _session(tmp_path):
@@ -40,9 +42,10 @@ def test_a_site_is_measured_through_the_firmware_pump_and_recovers_sigma_tr(tmp_
     assert code == 0
     doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     pbd = np.array(doc["sigma_tr"]["pbd"])
-    # photon beam diffusion: ~1 % bias against this Monte Carlo (docs/subsurface.md) plus the
-    # profile noise of 200k photons per channel and the camera's shot noise: 4 % covers both
-    np.testing.assert_allclose(pbd, SIGMA_TR_TRUE, rtol=0.04)
+    # photon beam diffusion against this g = 0.9 Monte Carlo: up to ~4 % low in red, where
+    # absorption is weakest (docs/subsurface.md), plus the profile noise of 200k photons per
+    # channel and the camera's shot noise (~1 %): 5 % covers both
+    np.testing.assert_allclose(pbd, SIGMA_TR_FOREHEAD, rtol=0.05)
     site = ses / "fiber" / "forehead"
     for name in ("profile.csv", "fit.json", "brackets.npz", "suction.csv"):
         assert (site / name).exists(), name

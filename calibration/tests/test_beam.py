@@ -72,3 +72,16 @@ def test_lights_json_round_trip_keeps_the_beam_and_old_files_still_read(tmp_path
     path.write_text(json.dumps(doc))
     E_old, _, _ = LightCalibration.read(path).irradiance(0, pts, n)
     np.testing.assert_allclose(E_old[:, 0], 2.0 * cos_i / d2, rtol=1e-12)
+
+
+def test_coverage_is_the_delaunay_inside_test_of_the_same_hull():
+    """The facet test against an independent method (Delaunay's find_simplex) on random clouds."""
+    from scipy.spatial import Delaunay
+    rng = np.random.default_rng(11)
+    for n in (3, 10, 2000):
+        samples = rng.normal(size=(n, 2)) * [1.0, 0.3]
+        probe = rng.uniform(-2.5, 2.5, (3000, 2))
+        expect = np.mean(Delaunay(samples).find_simplex(probe) >= 0)
+        assert coverage(samples, probe) == expect
+    line = np.stack([np.linspace(0, 1, 20), np.linspace(0, 1, 20)], axis=1)
+    assert coverage(line, probe) == 0.0              # no area: covers nothing

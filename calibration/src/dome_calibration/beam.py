@@ -30,7 +30,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
-from scipy.spatial import Delaunay, QhullError
+from scipy.spatial import ConvexHull, QhullError
 
 from skin_model.io.calibration import BeamSpread, beam_basis, led_frame
 
@@ -131,14 +131,23 @@ def vertex_offset_deg(p: np.ndarray) -> float:
 
 
 def coverage(sample_ab: np.ndarray, face_ab: np.ndarray) -> float:
-    """Fraction of ``face_ab`` (M, 2) inside the convex hull of ``sample_ab`` (N, 2)."""
+    """Fraction of ``face_ab`` (M, 2) inside the convex hull of ``sample_ab`` (N, 2).
+
+    The hull's facets (``a . x + b <= 0`` inside, unit normals) are tested directly: a
+    Delaunay triangulation of every sample (tens of thousands under one LED) costs seconds
+    an LED and is not needed to ask which side of the hull a point is on.
+    """
+    sample_ab = np.asarray(sample_ab, float)
     if len(sample_ab) < 3:
         return 0.0
     try:
-        hull = Delaunay(sample_ab)
-    except QhullError:
+        hull = ConvexHull(sample_ab)
+    except QhullError:          # fewer than three points off one line: no area covered
         return 0.0
-    return float(np.mean(hull.find_simplex(face_ab) >= 0))
+    eq = hull.equations                                        # (F, 3): normal (2,), offset
+    scale = max(float(np.ptp(sample_ab, axis=0).max()), 1e-300)
+    side = np.asarray(face_ab, float) @ eq[:, :2].T + eq[:, 2]
+    return float(np.mean(np.all(side <= 1e-12 * scale, axis=1)))
 
 
 def face_region_points(n: int = 400, semi_axes_mm=(75.0, 110.0, 95.0),
