@@ -12,7 +12,7 @@ so what differs is each side's model of the same physics:
 * micro-normals: the simulator's per-pixel slopes against the package's 256^2 map;
 * shadow maps of different resolution and bias (edges differ by a pixel).
 
-Measured (160 px frame, camera 7, 32 samples; the test prints it): bias over
+Measured (160 px frame, the most frontal camera, 32 samples; the test prints it): bias over
 the face -1.8 %, per region from -3.8 % ("other": ears, neck, the shadowed
 sides) to +2.1 % (lips); per-pixel relative RMS 4.2 % over the face, 6.5 %
 at most (nose, "other"), highlights 2.2 % (uniform Torrance-Sparrow: 3.9 %).

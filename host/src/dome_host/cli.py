@@ -25,7 +25,7 @@ from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
 BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "edit", "fiber", "firmware",
-                 "process", "rig", "session", "stats")
+                 "process", "render", "rig", "session", "stats")
 
 
 def build_parser() -> argparse.ArgumentParser:

@@ -9,6 +9,7 @@ BENCHES = {
     "brdf": ("skin_model.bench.brdf", "BRDF fit against per-lumitexel SciPy SLSQP"),
     "edit": ("skin_model.bench.edit", "2048^2 texture transfer against a pyramid round trip"),
     "hdr": ("skin_model.bench.hdr", "HDR merge against OpenCV Debevec and Robertson"),
+    "render": ("skin_model.bench.render", "1024^2 render with subsurface against one without, per sample count"),
     "ingest": ("dome_host.bench.ingest", "store ingest against the paper load, the disk, and the frame-rate bound"),
 }
 

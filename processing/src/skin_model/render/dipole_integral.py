@@ -121,20 +121,26 @@ def _hash01(i):
 def _integrate(rows, cols, covered, position, area, irradiance, radii, table, r_max, total, out):
     S = covered.shape[0]
     C, K = radii.shape
+    ck = np.empty(K)
+    sk = np.empty(K)
+    for k in range(K):                                   # the spiral's directions, turned per texel below
+        ck[k] = math.cos(k * _GOLDEN)
+        sk[k] = math.sin(k * _GOLDEN)
     for n in numba.prange(rows.shape[0]):
         r0, c0 = rows[n], cols[n]
         px, py, pz = position[r0, c0, 0], position[r0, c0, 1], position[r0, c0, 2]
         a0 = area[r0, c0]
         scale = 1.0 / math.sqrt(a0)                      # texels per mm here
         turn = 2.0 * math.pi * _hash01(r0 * S + c0)
+        ct, st = math.cos(turn), math.sin(turn)
         for c in range(C):
             acc = 0.0
             valid = 0
             for k in range(K):
                 r = radii[c, k]
-                phi = turn + k * _GOLDEN
-                x = c0 + 0.5 + r * scale * math.cos(phi) - 0.5      # texel coordinates of the sample
-                y = r0 + 0.5 + r * scale * math.sin(phi) - 0.5
+                rs = r * scale
+                x = c0 + rs * (ct * ck[k] - st * sk[k])          # texel coordinates of the sample,
+                y = r0 + rs * (st * ck[k] + ct * sk[k])          # at angle turn + k * golden angle
                 ix, iy = int(math.floor(x)), int(math.floor(y))
                 if ix < 0 or iy < 0 or ix >= S - 1 or iy >= S - 1:
                     continue

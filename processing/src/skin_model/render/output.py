@@ -28,16 +28,16 @@ def tone_map_white(image: np.ndarray, covered: np.ndarray) -> float:
     return white if white > 0 else 1.0
 
 
-def write_render(path, render, attributes: dict | None = None) -> tuple[Path, Path]:
-    """Write ``path`` (``.exr``) and its ``.png``; returns both paths."""
+def write_render(path, image: np.ndarray, covered: np.ndarray, attributes: dict | None = None) -> tuple[Path, Path]:
+    """Write ``image`` (H, W, 3), linear, with ``covered`` (H, W) as ``path`` (``.exr``) and its ``.png``."""
     path = Path(path)
     if path.suffix.lower() != ".exr":
         raise ValueError(f"a render is written as .exr (and a .png beside it), got {path.name}")
-    img = render.image
+    img = np.asarray(image, np.float32)
     write_exr(path, {"R": img[..., 0], "G": img[..., 1], "B": img[..., 2],
-                     "A": render.covered.astype(np.float32)},
+                     "A": np.asarray(covered, np.float32)},
               {"facedome_render": "radiance, camera HDR units", **(attributes or {})})
     png = path.with_suffix(".png")
-    if not cv2.imwrite(str(png), srgb8(img, tone_map_white(img, render.covered))[..., ::-1]):
+    if not cv2.imwrite(str(png), srgb8(img, tone_map_white(img, np.asarray(covered, bool)))[..., ::-1]):
         raise OSError(f"cannot write {png}")
     return path, png
