@@ -101,3 +101,41 @@ def test_reader_refuses_undeclared_or_damaged_mesh(tmp_path):
 def test_mesh_rejects_uv_outside_the_maps():
     with pytest.raises(ValueError, match="uv must be"):
         FaceMesh(np.zeros((3, 3)), np.array([[0, 1, 2]]), np.full((3, 2), 1.5), np.arange(3), np.zeros(3))
+
+
+def test_a_processing_run_becomes_a_package_with_mesh_views_and_both_brdfs(tmp_path):
+    """The derivatives folder as output_stage writes it (write_face_maps, vertex_params.npz, summary.json)."""
+    from skin_model.geometry.mesh import Mesh
+    from skin_model.maps.face_maps import write_face_maps
+    from skin_model.model.assemble import face_model_from_run
+
+    n = 9
+    y, x = np.mgrid[0:n, 0:n].astype(float) * 10.0
+    verts = np.stack([x.ravel(), y.ravel(), 0.02 * (x.ravel() - 40) ** 2], 1)
+    idx = np.arange(n * n).reshape(n, n)
+    a, b, c, d = idx[:-1, :-1].ravel(), idx[:-1, 1:].ravel(), idx[1:, :-1].ravel(), idx[1:, 1:].ravel()
+    mesh = Mesh(verts, np.concatenate([np.stack([a, b, d], 1), np.stack([a, d, c], 1)]))
+    V = len(verts)
+    up = np.tile([0.0, 0.0, 1.0], (V, 1))
+    groups = {"albedo": {f"albedo.{ch}": np.full(V, 0.5) for ch in "RGB"},
+              "specular": {"ts.rho_s": np.full(V, 0.1), "ts.m": np.full(V, 0.3),
+                           "bp.rho_s": np.full(V, 0.2), "bp.exponent": np.full(V, 40.0)},
+              "normals": {f"normal.{ax}": up[:, k] for k, ax in enumerate("XYZ")},
+              "micro_normals": {**{f"micro.{ax}": up[:, k] for k, ax in enumerate("XYZ")},
+                                **{f"cam03.{ax}": up[:, k] for k, ax in enumerate("XYZ")}}}
+    write_face_maps(tmp_path, mesh, groups, size=64)
+    np.savez_compressed(tmp_path / "vertex_params.npz", vertices=verts, faces=mesh.faces,
+                        regions=np.arange(V) % 3)
+    (tmp_path / "summary.json").write_text(json.dumps({"pipeline": "t", "session": "s",
+                                                       "uniform_torrance_sparrow": {"rho_s": 0.12, "m": 0.31}}))
+    sub = {"sigma_a": [0.03, 0.1, 0.2], "sigma_s_prime": [1.1, 1.0, 0.9], "sigma_tr": [0.55, 0.98, 1.55],
+           "alpha_avg": [0.5, 0.5, 0.5], "model": "dipole", "sigma_tr_source": "avg", "sites": {}}
+    model = face_model_from_run(tmp_path, sub)
+    assert model.mesh is not None and len(model.mesh.vertices_mm) >= V
+    np.testing.assert_array_equal(model.mesh.region, (np.arange(V) % 3)[model.mesh.source_vertex])
+    np.testing.assert_array_equal(model.mesh.vertices_mm, verts[model.mesh.source_vertex])
+    assert sorted(model.micro_normal_views) == ["cam03"]
+    assert sorted(model.other_brdfs["blinn_phong"]) == ["exponent", "rho_s"]
+    assert model.uniform_brdf == {"torrance_sparrow": {"rho_s": 0.12, "m": 0.31}}
+    back = read_face_model(write_face_model(tmp_path / "face_model", model))
+    np.testing.assert_array_equal(back.mesh.uv, model.mesh.uv)
