@@ -26,7 +26,9 @@ sample is the bilinear irradiance of the texel it lands on, weighted by
 the sampled planar radius: it corrects for curvature and for the atlas's
 stretch) and by the ratio of the two texels' areas (the Jacobian of the
 texture mapping).  Samples that land outside the charts (gutters, beyond the
-mesh's border) are dropped and the rest renormalised, so a uniformly lit
+mesh's border), whose bilinear cell is not wholly inside one, or that
+jumped a gutter into another chart (3-D distance over three times the
+sampled radius plus two texels) are dropped and the rest renormalised, so a uniformly lit
 surface gives ``R_d,total E_t`` exactly up to its edges.  The error falls as
 ``K`` grows (``dome bench render`` measures it against ``K = 256``).
 
@@ -144,31 +146,30 @@ def _integrate(rows, cols, covered, position, area, irradiance, radii, table, r_
                 ix, iy = int(math.floor(x)), int(math.floor(y))
                 if ix < 0 or iy < 0 or ix >= S - 1 or iy >= S - 1:
                     continue
+                if not (covered[iy, ix] and covered[iy, ix + 1] and covered[iy + 1, ix]
+                        and covered[iy + 1, ix + 1]):
+                    continue                                  # at or beyond a chart's edge: dropped
                 fx, fy = x - ix, y - iy
-                e = 0.0
-                wsum = 0.0
-                qx, qy, qz, qa = 0.0, 0.0, 0.0, 0.0
-                for dy in range(2):
-                    for dx in range(2):
-                        rr, cc = iy + dy, ix + dx
-                        if not covered[rr, cc]:
-                            continue
-                        w = (fx if dx else 1.0 - fx) * (fy if dy else 1.0 - fy)
-                        e += w * irradiance[rr, cc, c]
-                        qx += w * position[rr, cc, 0]
-                        qy += w * position[rr, cc, 1]
-                        qz += w * position[rr, cc, 2]
-                        qa += w * area[rr, cc]
-                        wsum += w
-                if wsum <= 1e-9:
-                    continue                                  # outside the charts: dropped
-                valid += 1
-                qx, qy, qz = qx / wsum - px, qy / wsum - py, qz / wsum - pz
+                w00, w01 = (1.0 - fx) * (1.0 - fy), fx * (1.0 - fy)
+                w10, w11 = (1.0 - fx) * fy, fx * fy
+                e = (w00 * irradiance[iy, ix, c] + w01 * irradiance[iy, ix + 1, c]
+                     + w10 * irradiance[iy + 1, ix, c] + w11 * irradiance[iy + 1, ix + 1, c])
+                qx = (w00 * position[iy, ix, 0] + w01 * position[iy, ix + 1, 0]
+                      + w10 * position[iy + 1, ix, 0] + w11 * position[iy + 1, ix + 1, 0]) - px
+                qy = (w00 * position[iy, ix, 1] + w01 * position[iy, ix + 1, 1]
+                      + w10 * position[iy + 1, ix, 1] + w11 * position[iy + 1, ix + 1, 1]) - py
+                qz = (w00 * position[iy, ix, 2] + w01 * position[iy, ix + 1, 2]
+                      + w10 * position[iy + 1, ix, 2] + w11 * position[iy + 1, ix + 1, 2]) - pz
+                qa = (w00 * area[iy, ix] + w01 * area[iy, ix + 1] + w10 * area[iy + 1, ix]
+                      + w11 * area[iy + 1, ix + 1])
                 d = math.sqrt(qx * qx + qy * qy + qz * qz)
+                if d > 3.0 * r + 2.0 / scale:
+                    continue                                  # jumped a gutter into another chart: dropped
+                valid += 1
                 rd_r = _rd_lookup(table, r_max[c], c, r)
                 ratio = _rd_lookup(table, r_max[c], c, d) / rd_r if rd_r > 0.0 else 0.0
-                jac = min(max(qa / wsum / a0, 0.25), 4.0)
-                acc += ratio * jac * e / wsum
+                jac = min(max(qa / a0, 0.25), 4.0)
+                acc += ratio * jac * e
             out[n, c] = total[c] * acc / valid if valid > 0 else total[c] * irradiance[r0, c0, c]
 
 

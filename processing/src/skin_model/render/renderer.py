@@ -108,7 +108,9 @@ def render_face(model, scene: RenderScene) -> Render:
     centre = 0.5 * (mesh.vertices_mm.min(axis=0) + mesh.vertices_mm.max(axis=0))
     view_dir = _unit((cam.center_mm - centre)[None])[0]
     micro_map, micro_weights = view_micro_normals(model, view_dir, scene.camera_dirs)
-    nm = _unit(sample_map(micro_map, uv).astype(np.float64))
+    nm = sample_map(micro_map, uv).astype(np.float64)
+    no_micro = ~np.all(np.isfinite(nm), axis=1)        # processing found no highlight there: the smooth normal
+    nm = _unit(np.where(no_micro[:, None], n, nm))
     albedo = sample_map(model.albedo, uv).astype(np.float64)
     wo = _unit(cam.center_mm - p)
     cos_o = _dot(n, wo)
@@ -117,7 +119,8 @@ def render_face(model, scene: RenderScene) -> Render:
     shape = lobe_params["m" if lobe == "ts" else "exponent"]
     rho_s = sample_map(rho_s, uv) if np.ndim(rho_s) else rho_s
     shape = sample_map(shape, uv) if np.ndim(shape) else shape
-    stats.update(pixels=int(len(cov.pixels)), micro_normal_views=micro_weights)
+    stats.update(pixels=int(len(cov.pixels)), micro_normal_views=micro_weights,
+                 pixels_without_micro_normal=int(no_micro.sum()))
     seconds["raster_s"] = time.perf_counter() - t0
 
     cast_shadows = scene.shadows == "on" or (scene.shadows == "auto" and not mesh.is_planar())
@@ -171,9 +174,13 @@ def render_face(model, scene: RenderScene) -> Render:
         integral = integrate_dipole(surface, e_grid, profile, texels, int(scene.subsurface_samples))
         l_grid = np.zeros((S, S, 3))
         l_grid[texels[:, 0], texels[:, 1]] = integral
+        done = np.zeros((S, S))
+        done[texels[:, 0], texels[:, 1]] = 1.0
+        # the integral at the pixel: bilinear over the texels that have it (never mixing in a gutter's 0)
+        at_pixel = sample_map(l_grid, uv) / np.maximum(sample_map(done, uv), 1e-9)[:, None]
         modulation = sample_map(model.modulation, uv).astype(np.float64)
         # Weyrich 2006, Eq. 6, second line, with M of Eq. 7 and the 1/pi of Eq. 5
-        diffuse = ft_o[:, None] / np.pi * modulation * sample_map(l_grid, uv)
+        diffuse = ft_o[:, None] / np.pi * modulation * at_pixel
         stats.update(subsurface_texels=int(len(texels)), subsurface_samples=int(scene.subsurface_samples),
                      subsurface_texture_px=S, dipole_r_max_mm=profile.r_max_mm.tolist())
         seconds["subsurface_s"] = time.perf_counter() - t

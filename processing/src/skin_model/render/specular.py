@@ -13,7 +13,8 @@ Micro-normals are view dependent (Sec. 5.1: from each camera's highlights).
 dome camera uses that camera's own map; any other viewpoint blends the two
 cameras nearest in direction (seen from the face's centre) with weights
 inversely proportional to their angles.  Texels a camera did not see fall
-back to the blended micro-normal map.
+back to the blended micro-normal map, and texels without any micro-normal
+(processing saw no highlight there: NaN) to the normal map's normal.
 
 References
 ----------
