@@ -87,3 +87,21 @@ def test_json_output_names_the_files(example, tmp_path, capsys):
     assert code == 0
     doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
     assert doc["exr"].endswith("j.exr") and doc["stats"]["subsurface_texels"] == 0
+
+
+def test_an_environment_map_lights_the_face_with_one_shadow_map_per_direction(example, tmp_path, capsys):
+    from skin_model.maps.exr import write_exr
+    folder, _ = example
+    env = tmp_path / "sky.exr"
+    sky = np.zeros((16, 32), np.float32)
+    sky[:8] = 2.0                                   # the upper hemisphere only
+    write_exr(env, {"R": sky, "G": sky, "B": sky})
+    code = main(["--json", "render", str(folder / "ex" / "face_model"), "--calibration",
+                 str(folder / "ex" / "calibration"), "--camera", "cam00", "--environment", str(env),
+                 "--size", "64", "--no-subsurface", "--out", str(tmp_path / "sky_render.exr")])
+    assert code == 0
+    doc = json.loads(capsys.readouterr().out.strip().splitlines()[-1])
+    assert doc["stats"]["lights"] == 64 and doc["stats"]["shadow_maps"] == 64
+    img, _ = read_exr(tmp_path / "sky_render.exr")
+    face = img["A"] > 0
+    assert np.all(np.isfinite(img["G"])) and img["G"][face].min() >= 0 and img["G"][face].mean() > 0

@@ -23,6 +23,8 @@ def register(nouns) -> None:
     parser.add_argument("--calibration", metavar="SET", help="calibration set folder (cameras.json, lights.json)")
     parser.add_argument("--camera", metavar="C", help="camera name (compare: default the most frontal)")
     parser.add_argument("--led", type=int, metavar="K", help="LED channel (compare: default one 25 deg off the camera)")
+    parser.add_argument("--environment", metavar="LATLONG.exr",
+                        help="light with a latitude-longitude radiance map (R, G, B; row 0 up) instead of an LED")
     parser.add_argument("--size", type=int, metavar="W", help="render width in pixels (default the camera's)")
     parser.add_argument("--no-subsurface", action="store_true", help="skip the dipole pass (local diffuse term)")
     parser.add_argument("--brdf", choices=("ts", "bp", "uniform-ts"), default="ts",
@@ -43,8 +45,9 @@ def _render(args):
         raise UsageError(f"dome render takes one PACKAGE, got {args.target}",
                          hint="dome render PACKAGE --calibration SET --camera C --led K --out FILE.exr, "
                               "or dome render compare SESSION --out DIR")
-    missing = [o for o, v in (("--calibration", args.calibration), ("--camera", args.camera),
-                              ("--led", args.led)) if v is None]
+    missing = [o for o, v in (("--calibration", args.calibration), ("--camera", args.camera)) if v is None]
+    if (args.led is None) == (args.environment is None):
+        missing.append("one of --led or --environment")
     if missing:
         raise UsageError(f"dome render PACKAGE needs {', '.join(missing)}",
                          hint="name the calibration set, the camera and the LED to render under")
@@ -55,7 +58,8 @@ def _render(args):
     from skin_model.render.dome_view import render_package
     try:
         done = render_package(args.target[0], args.calibration, args.camera, args.led, args.out, args.size,
-                              subsurface=not args.no_subsurface, brdf=args.brdf, samples=args.samples)
+                              subsurface=not args.no_subsurface, brdf=args.brdf, samples=args.samples,
+                              environment=args.environment)
     except FileExistsError as err:
         raise UsageError(str(err), hint="give a new --out") from err
     except (ValueError, KeyError, CalibrationError, FileNotFoundError) as err:
@@ -70,9 +74,9 @@ def _render(args):
 def _compare(args):
     if len(args.target) != 2:
         raise UsageError("dome render compare takes one SESSION", hint="dome render compare SESSION --out DIR")
-    if args.calibration or args.size or args.no_subsurface or args.brdf != "ts":
+    if args.calibration or args.size or args.no_subsurface or args.brdf != "ts" or args.environment:
         raise UsageError("dome render compare uses the session's calibration, the photograph's size, subsurface "
-                         "on and all three BRDFs", hint="leave out --calibration, --size, --no-subsurface, --brdf")
+                         "on and all three BRDFs", hint="leave out --calibration, --size, --no-subsurface, --brdf, --environment")
     from skin_model.errors import CalibrationError
     from skin_model.io.session import SessionDataError
     from skin_model.render.session_compare import compare_session

@@ -18,11 +18,26 @@ from dome_formats.calibration import CAMERAS, LIGHTS
 from skin_model.errors import CalibrationError
 from skin_model.io.calibration import LightCalibration, read_cameras
 from skin_model.model import read_face_model
+from skin_model.maps.exr import read_exr
+from skin_model.render.lights import environment_from_latlong
 from skin_model.render.output import write_render
 from skin_model.render.renderer import render_face
 from skin_model.render.scene import DEFAULT_SUBSURFACE_SAMPLES, scene_for_dome
 
-__all__ = ["read_render_calibration", "face_centre", "render_package"]
+__all__ = ["read_render_calibration", "face_centre", "render_package", "read_environment", "ENVIRONMENT_LIGHTS"]
+
+ENVIRONMENT_LIGHTS = 64
+
+
+def read_environment(path, n_lights: int = ENVIRONMENT_LIGHTS) -> tuple:
+    """A latitude-longitude radiance map (EXR, channels R, G, B; row 0 up) as distant lights."""
+    channels, _ = read_exr(path)
+    if not {"R", "G", "B"} <= set(channels):
+        raise ValueError(f"{path}: an environment map needs channels R, G, B, it has {sorted(channels)}")
+    image = np.stack([channels[c] for c in "RGB"], -1).astype(np.float64)
+    if not np.all(np.isfinite(image)) or image.min() < 0:
+        raise ValueError(f"{path}: an environment map must be finite and non-negative")
+    return tuple(environment_from_latlong(image, n_lights))
 
 
 def read_render_calibration(folder) -> tuple[dict, LightCalibration]:
@@ -41,10 +56,13 @@ def face_centre(model) -> np.ndarray:
     return 0.5 * (v.min(axis=0) + v.max(axis=0))
 
 
-def render_package(package, calibration, camera: str, led: int, out, width: int | None = None,
+def render_package(package, calibration, camera: str, led: int | None, out, width: int | None = None,
                    subsurface: bool = True, brdf: str = "ts",
-                   samples: int = DEFAULT_SUBSURFACE_SAMPLES) -> dict:
+                   samples: int = DEFAULT_SUBSURFACE_SAMPLES, environment=None) -> dict:
     """Render and write ``out`` (.exr) and its .png; returns what was done, JSON-able.
+
+    ``environment`` (a latitude-longitude EXR, :func:`read_environment`) lights the face
+    instead of LED ``led``; its radiance is in the lights' units (reference counts per second).
 
     Raises
     ------
@@ -59,11 +77,18 @@ def render_package(package, calibration, camera: str, led: int, out, width: int 
         raise ValueError(f"{package} has no mesh.npz (a face-model/1 package): process the session again "
                          "to get a package a renderer can use")
     cameras, lights = read_render_calibration(calibration)
-    scene = scene_for_dome(cameras, lights, camera, int(led), face_centre(model), width,
+    if (led is None) == (environment is None):
+        raise ValueError("give either an LED or an environment map to light the face")
+    any_led = int(led) if led is not None else next(iter(lights.positions_mm))
+    scene = scene_for_dome(cameras, lights, camera, any_led, face_centre(model), width,
                            subsurface=subsurface, brdf=brdf, subsurface_samples=int(samples))
+    if environment is not None:
+        scene = scene.with_(lights=read_environment(environment))
     r = render_face(model, scene)
-    exr, png = write_render(out, r.image, r.covered, {"facedome_camera": camera, "facedome_led": str(led),
+    exr, png = write_render(out, r.image, r.covered, {"facedome_camera": camera,
+                                                      "facedome_light": str(environment or f"LED {led}"),
                                      "facedome_brdf": brdf, "facedome_subsurface": str(subsurface)})
-    return {"exr": str(exr), "png": str(png), "camera": camera, "led": int(led), "brdf": brdf,
+    return {"exr": str(exr), "png": str(png), "camera": camera, "led": None if led is None else int(led),
+            "environment": None if environment is None else str(environment), "brdf": brdf,
             "subsurface": bool(subsurface), "size_px": [scene.camera.width, scene.camera.height],
             "covered_pixels": int(r.covered.sum()), "stats": r.stats, "seconds": r.seconds}
