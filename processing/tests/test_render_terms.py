@@ -181,3 +181,26 @@ def test_render_without_a_mesh_says_what_to_do():
     model = replace(rp.plane_model(), mesh=None)
     with pytest.raises(ValueError, match="process the session again"):
         render_face(model, rp.scene(rp.look_at_camera((0, 0, 400.0)), [rp.led((0, 0, 400.0))]))
+
+
+def test_micro_normals_between_two_cameras_blend_by_inverse_angle():
+    from dataclasses import replace
+
+    from skin_model.render.specular import view_micro_normals
+    model = rp.plane_model(size=8)
+    a = np.zeros(model.normal.shape, np.float32)
+    b = np.zeros(model.normal.shape, np.float32)
+    a[..., 0], a[..., 2] = np.sin(0.2), np.cos(0.2)
+    b[..., 0], b[..., 2] = -np.sin(0.2), np.cos(0.2)
+    b[0, 0] = np.nan                                   # camera b did not see this texel
+    model = replace(model, micro_normal_views={"a": a, "b": b, "far": model.normal})
+    t = np.radians(20.0)
+    dirs = {"a": np.array([np.sin(t), 0, np.cos(t)]), "b": np.array([-np.sin(t), 0, np.cos(t)]),
+            "far": np.array([1.0, 0, 0])}
+    view = np.array([np.sin(t / 2), 0, np.cos(t / 2)])         # 10 deg from a, 30 deg from b
+    blended, w = view_micro_normals(model, view, dirs)
+    assert set(w) == {"a", "b"}
+    np.testing.assert_allclose([w["a"], w["b"]], [0.75, 0.25], rtol=1e-9)   # 1/10 : 1/30
+    expect = 0.75 * a[1, 1] + 0.25 * b[1, 1]
+    np.testing.assert_allclose(blended[1, 1], expect / np.linalg.norm(expect), rtol=1e-6)
+    np.testing.assert_allclose(blended[0, 0], a[0, 0], rtol=1e-6)            # only a saw it
