@@ -105,8 +105,9 @@ def environment_from_latlong(radiance: np.ndarray, n_lights: int = 64) -> list[D
     theta = (np.arange(H) + 0.5) / H * np.pi                  # polar angle from +y
     phi = (np.arange(W) + 0.5) / W * 2 * np.pi
     d_omega = (np.pi / H) * (2 * np.pi / W) * np.sin(theta)   # solid angle of each texel row
-    rows = max(1, int(round(np.sqrt(n_lights / 2))))
-    cols = max(1, n_lights // rows)
+    n_lights = max(1, int(n_lights))
+    rows = max(d for d in range(1, int(np.sqrt(n_lights / 2)) + 1) if n_lights % d == 0) if n_lights > 1 else 1
+    cols = n_lights // rows                                   # rows x cols = n_lights exactly
     cos_edges = np.linspace(1.0, -1.0, rows + 1)              # equal solid angle bands
     row_band = np.clip(np.searchsorted(-cos_edges, -np.cos(theta)) - 1, 0, rows - 1)
     col_band = np.minimum((np.arange(W) * cols) // W, cols - 1)
