@@ -12,6 +12,8 @@ import pytest
 from dome_host.cli import main
 from skin_model.maps.exr import read_exr
 
+pytestmark = pytest.mark.slow      # ~40 s: the example head is built and rendered several times
+
 DOC = Path(__file__).resolve().parents[2] / "docs" / "rendering.md"
 
 
