@@ -65,17 +65,20 @@ def _default_view(cameras: dict, leds: list, lights, centre: np.ndarray) -> tupl
 
 
 def compare_session(session_path, out, camera: str | None = None, led: int | None = None,
-                    samples: int = DEFAULT_SUBSURFACE_SAMPLES, brdfs=FIG7_BRDFS) -> dict:
+                    samples: int = DEFAULT_SUBSURFACE_SAMPLES, brdfs=FIG7_BRDFS, package=None,
+                    regions: np.ndarray | None = None, region_names: dict | None = None) -> dict:
     """Render the session's face model with each of ``brdfs`` against its photograph; write the table.
 
     Writes into ``out`` (a new or empty folder): ``compare.json``, ``compare.md``,
     ``photo.exr``/``.png`` and ``render_<brdf>.exr``/``.png``.  Returns the JSON document.
+    ``package`` (default the newest), ``regions`` (a per-texel label map of the package's
+    shape) and ``region_names`` let a caller such as the simulated day's report bring its own.
     """
     out = Path(out)
     if out.exists() and any(out.iterdir()):
         raise FileExistsError(f"{out} exists and is not empty: a comparison never overwrites; choose another --out")
     session = Session.open(session_path)
-    package = latest_package(session.path)
+    package = Path(package) if package is not None else latest_package(session.path)
     model = read_face_model(package)
     if model.mesh is None:
         raise ValueError(f"{package} has no mesh.npz (a face-model/1 package): process the session again")
@@ -87,7 +90,11 @@ def compare_session(session_path, out, camera: str | None = None, led: int | Non
     led = dl if led is None else int(led)
     photo = photograph(session, calib, camera, led)
     scene = scene_for_dome(calib.cameras, calib.lights, camera, led, centre, None, subsurface_samples=int(samples))
-    if (package / REGION_MAP_FILE).exists():
+    if regions is not None:
+        labels, names, source = np.asarray(regions, np.int32), dict(region_names or {}), "the caller"
+        if labels.shape != model.shape:
+            raise ValueError(f"a region map of {labels.shape} for maps of {model.shape}")
+    elif (package / REGION_MAP_FILE).exists():
         labels, names, source = read_region_map(package, model.shape), {}, REGION_MAP_FILE
     else:
         labels, source = region_texture(model.mesh, model.shape[0]), "mesh.npz region"

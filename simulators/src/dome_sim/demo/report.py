@@ -19,6 +19,7 @@ import numpy as np
 from skin_model.hdr import merge_hdr
 from skin_model.io.session import Session
 from dome_sim.demo.png import data_uri, tonemap
+from dome_sim.demo.fig7 import fig7_html
 from dome_sim.demo.truth_compare import MIN_VERTICES, TOLERANCES as REGION_TOLERANCES, region_table
 
 TOLERANCES = {"albedo": 0.05, "rho_s": 0.05, "m": 0.10}
@@ -198,7 +199,9 @@ def write_report(path: Path, session_path: Path, derivatives: Path) -> Path:
         judged = [v for r in rows if r["judged"] and r["region"] != "all" for v in r["pass"].values() if v is not None]
         ok_all = all(judged)
         table = _region_html(rows)
+        fig7 = fig7_html(session_path, derivatives, names, session_path / "truth" / subject.get("truth_folder", "face"))
     else:
+        fig7 = ""
         rows = compare(summary, subject)
         (derivatives / "truth_comparison.json").write_text(json.dumps(rows, indent=2, default=bool))
         ok_all = all(r["pass"] for r in rows if r["pass"] is not None)
@@ -221,6 +224,7 @@ td:first-child{{text-align:left}} .ok{{color:#070}} .bad{{color:#b00;font-weight
 {len(session.steps)} controller steps. {summary['usable_vertices']} of {summary['vertices']} vertices usable,
 median {summary['samples_per_vertex_median']:.0f} BRDF samples per lumitexel.</p>
 {table}
+{fig7}
 <h2>Images</h2>{figs}
 <h2>Maps</h2>{maps}
 {_subsurface_html(derivatives, truth)}
