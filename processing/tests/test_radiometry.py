@@ -57,6 +57,19 @@ def test_camera_model_recovers_linear_radiance_through_response_and_vignetting()
     assert np.median(np.abs(naive[ok] / radiance[ok] - 1)) > 0.03    # what the model buys
 
 
+def test_the_hdr_of_some_pixels_is_the_hdr_of_the_frame_at_those_pixels():
+    rng = np.random.default_rng(4)
+    t_s = np.array([4e-3, 16e-3])
+    frames = _sensor_frames(rng.uniform(2e3, 4e5, (24, 36, 3)), t_s)       # some saturate: NaN at both
+    radio = CameraRadiometry(np.full(3, BLACK), B, TOP, (-0.3, 0.05), (11.0, 17.0), (24, 36))
+    pixels = rng.choice(24 * 36, 200, replace=False)
+    whole = radio.hdr(frames, t_s).reshape(-1, 3)[pixels]
+    np.testing.assert_array_equal(radio.hdr_pixels(frames, t_s, pixels), whole)
+    assert radio.inverse_lut() is radio.inverse_lut()                       # computed once a model
+    with pytest.raises(ValueError):
+        radio.inverse_lut()[0] = 1.0                                         # and nobody may edit it
+
+
 def test_colour_model_gives_the_albedo_through_crosstalk_and_gains():
     """L' / E' is the reflectance when both cameras mix channels and differ in gain (colour.py)."""
     rng = np.random.default_rng(2)

@@ -185,8 +185,8 @@ def step_lights(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> Step
             frames = _capture_all(rig, [c for c in use if blocks[c] is not None], plan.fluorilon_exposures_s,
                                   led, missing)
             for c, f in frames.items():
-                hdr = radio[c].hdr(f, plan.fluorilon_exposures_s)
                 core = blocks[c].index.ravel()
+                hdr = radio[c].hdr_pixels(f, plan.fluorilon_exposures_s, core)       # the target's blocks only
                 short = f[int(np.argmin(plan.fluorilon_exposures_s))].reshape(-1, f.shape[-1])[core]
                 seen[0] += float(np.mean(short >= radio[c].usable_max_dn))
                 long = f[int(np.argmax(plan.fluorilon_exposures_s))].reshape(-1, f.shape[-1])[core]

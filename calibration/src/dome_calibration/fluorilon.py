@@ -72,9 +72,14 @@ def target_blocks(cam: PinholeCamera, target: PlanarTarget) -> Blocks | None:
     return Blocks(p.reshape(-1, 3)[ids].mean(axis=1), ids, target)
 
 
-def led_samples(hdr: np.ndarray, blocks: Blocks, led_mm: np.ndarray):
-    """Usable blocks under one LED: points (B', 3), normals (B', 3) and y = pi L / rho (B', C)."""
-    vals = hdr.reshape(-1, hdr.shape[-1])[blocks.index].mean(axis=1)      # NaN if any pixel is unusable
+def led_samples(block_hdr: np.ndarray, blocks: Blocks, led_mm: np.ndarray):
+    """Usable blocks under one LED: points (B', 3), normals (B', 3) and y = pi L / rho (B', C).
+
+    ``block_hdr`` is the radiance (counts/s) of the pixels ``blocks.index`` (B, K) in that
+    order, (B * K, C): what ``CameraRadiometry.hdr_pixels(frames, exposures, blocks.index)`` gives.
+    """
+    n_blocks, per_block = blocks.index.shape
+    vals = np.asarray(block_hdr).reshape(n_blocks, per_block, -1).mean(axis=1)   # NaN if a pixel is unusable
     to = led_mm - blocks.points_mm
     n = np.asarray(blocks.target.normal, float)
     cos_i = (to @ n) / np.linalg.norm(to, axis=1)

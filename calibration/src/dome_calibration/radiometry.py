@@ -27,6 +27,8 @@ calibration and compensation", ICCV 2005.
 
 from __future__ import annotations
 
+from dataclasses import replace
+
 import numpy as np
 from scipy.optimize import least_squares
 
@@ -168,5 +170,5 @@ def calibrate_camera_radiometry(dark: np.ndarray, bracket: np.ndarray, exposures
         raise RadiometryError("the flat field for vignetting is saturated: shorten its exposure")
     linear = lut[codes].mean(axis=0) / flat_exposure_s
     k, centre, vres, vmap = fit_vignetting(linear)
-    radio.vignetting_k, radio.vignetting_centre_rc, radio.vignetting_residual = k, centre, vres
+    radio = replace(radio, vignetting_k=tuple(k), vignetting_centre_rc=tuple(centre), vignetting_residual=vres)
     return radio, {"response_curve": curve, "vignetting_residual_map": vmap}

@@ -31,7 +31,7 @@ from skin_model.radiometry.response import inverse_response_lut, response_dn
 from skin_model.radiometry.vignetting import is_flat, vignetting_model
 
 
-@dataclass
+@dataclass(frozen=True)
 class CameraRadiometry:
     """One camera's radiometric calibration.
 
@@ -70,13 +70,45 @@ class CameraRadiometry:
         return response_dn(x, self.response_b)
 
     def inverse_lut(self) -> np.ndarray:
-        """Linear counts above black (2^bits,) for each raw code (``merge_hdr``'s ``response``)."""
-        return inverse_response_lut(self.response_b, float(np.mean(self.black_level)), self.usable_max_dn,
-                                    self.bit_depth)
+        """Linear counts above black (2^bits,) for each raw code (``merge_hdr``'s ``response``).
+
+        Computed once per model (the model is frozen): processing asks for it for every
+        (camera, LED) bracket of a session, the daily calibration for every Fluorilon image."""
+        return self._derived("inverse_lut", lambda: inverse_response_lut(
+            self.response_b, float(np.mean(self.black_level)), self.usable_max_dn, self.bit_depth))
 
     def vignetting_map(self) -> np.ndarray:
-        """Relative flat-field response (H, W), 1 at the optical centre."""
-        return vignetting_model(self.shape_hw, self.vignetting_centre_rc, self.vignetting_k)
+        """Relative flat-field response (H, W), 1 at the optical centre (computed once per model)."""
+        return self._derived("vignetting_map", lambda: vignetting_model(
+            self.shape_hw, self.vignetting_centre_rc, self.vignetting_k))
+
+    def _derived(self, name: str, make) -> np.ndarray:
+        cache = self.__dict__.setdefault("_derived_tables", {})
+        if name not in cache:
+            table = np.asarray(make())
+            table.flags.writeable = False            # shared by every caller: nobody may edit it
+            cache[name] = table
+        return cache[name]
+
+    def hdr_pixels(self, frames: np.ndarray, exposures_s, pixels: np.ndarray) -> np.ndarray:
+        """:meth:`hdr` of the pixels ``pixels`` (flat indices into H x W) only: (P, C) counts/s.
+
+        Pixel for pixel the same numbers as ``hdr(frames, exposures_s).reshape(-1, C)[pixels]``
+        (the merge, the response and the flat field are per pixel), for a caller that reads a
+        few blocks of a frame (the Fluorilon target under one LED) and not the whole of it."""
+        frames = np.asarray(frames)
+        if tuple(frames.shape[1:3]) != tuple(self.shape_hw):
+            raise CalibrationError(f"frames of {frames.shape[1]} x {frames.shape[2]} px against a radiometric "
+                                   f"calibration of {self.shape_hw[0]} x {self.shape_hw[1]} px")
+        pixels = np.asarray(pixels, np.intp).ravel()
+        flat_frames = frames.reshape(frames.shape[0], -1, *frames.shape[3:])[:, pixels]
+        picked = flat_frames[:, :, None] if flat_frames.ndim == 3 else flat_frames[:, :, None, :]
+        image = merge_hdr(picked, exposures_s, float(np.mean(self.black_level)), self.usable_max_dn,
+                          response=self.inverse_lut())[:, 0]
+        if is_flat(self.vignetting_k):
+            return image
+        flat = self.vignetting_map().ravel()[pixels]
+        return image / (flat[:, None] if image.ndim == 2 else flat)
 
     def hdr(self, frames: np.ndarray, exposures_s) -> np.ndarray:
         """Linear, flat-fielded radiance (H, W, C) in counts/s of a bracket (E, H, W, C); NaN unusable."""
