@@ -87,3 +87,16 @@ def test_isotropic_copy_and_truth_export(leds, tmp_path):
     truth = json.loads((tmp_path / "leds.json").read_text())
     assert len(truth["leds"]) == 150 and truth["dimmed"]["37"]["factor"] == 0.95
     assert truth["leds"][37]["drift"] == pytest.approx(0.95 * leds.drift(37, 3))
+
+
+def test_plane_irradiance_is_towards_times_lamberts_cosine(leds):
+    """The compiled pass against the NumPy path it replaces, on a plane seen from both sides."""
+    rng = np.random.default_rng(2)
+    normal = np.array([0.2, -0.1, 1.0]) / np.linalg.norm([0.2, -0.1, 1.0])
+    pts = rng.uniform(-150, 150, (5000, 3)) * [1, 1, 0.1]
+    for channel in (0, 5, leds.n_leds - 1):
+        intensity, wi, d2 = leds.towards(channel, pts, day=3.0)
+        expect = intensity * (np.clip(wi @ normal, 0.0, None) / d2)[:, None]
+        np.testing.assert_allclose(leds.plane_irradiance(channel, pts, normal, day=3.0), expect,
+                                   rtol=1e-12, atol=1e-300)
+        assert np.any(expect > 0)                     # the LED lights part of the plane

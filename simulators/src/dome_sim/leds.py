@@ -31,6 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from dome_sim.leds_kernel import plane_irradiance
 from dome_sim.rig import LedSpec, Rig
 
 
@@ -149,6 +150,17 @@ class LedModel:
         d2 = np.sum(to_led**2, axis=1)
         wi = to_led / np.sqrt(d2)[:, None]
         return self.intensity(channel, -wi, day), wi, d2
+
+    def plane_irradiance(self, channel: int, points_mm: np.ndarray, normal, day: float = 0.0) -> np.ndarray:
+        """Irradiance (N, 3) that LED ``channel`` puts on a plane of unit ``normal`` at ``points_mm`` (N, 3):
+        :meth:`towards` and Lambert's cosine, in one compiled pass (:mod:`dome_sim.leds_kernel`)."""
+        c = int(channel)
+        u, v = _local_frames(self.aim[c][None])
+        return plane_irradiance(np.ascontiguousarray(np.asarray(points_mm, float).reshape(-1, 3)),
+                                np.asarray(normal, float), self.position_mm[c].astype(float),
+                                self.aim[c].astype(float), u[0], v[0], float(self.exponent[c]),
+                                float(self.asymmetry[c, 0]), float(self.asymmetry[c, 1]),
+                                (self.intensity0[c] * self.drift(c, day)).astype(float))
 
     def led_specs(self, day: float = 0.0) -> list[LedSpec]:
         """On-axis LedSpecs of ``day`` (for :func:`dome_sim.render.radiance.render_led`)."""

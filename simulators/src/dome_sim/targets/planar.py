@@ -197,8 +197,6 @@ def render_flat(scene: FlatScene, cam: CameraSpec, light, supersample: int = 1, 
         E = np.asarray(light[1], float)[None, :]
     else:
         _, model, channel, day = light
-        I, wi, d2 = model.towards(channel, p, day)
-        cos_i = np.clip(wi @ where.normal, 0.0, None)
-        E = I * (cos_i / d2)[:, None]
+        E = model.plane_irradiance(channel, p, where.normal, day)
     L[ok] = rho[ok] / np.pi * E
     return L.reshape(n_sub, cam.height, cam.width, 3).mean(axis=0)
