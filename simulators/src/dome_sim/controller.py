@@ -3,6 +3,17 @@
 The native port is the real firmware core built as a POSIX process: it serves
 the host protocol on a pseudo-terminal and writes its pin changes to a trace
 file.  This module only launches it and reads back where the pty is.
+
+A real controller is a microcontroller of its own; the native one shares the
+host's cores with the simulated cameras and whatever else runs.  Its safety
+deadlines are wall-clock deadlines (an LED lit 250 ms is cut and the
+controller latches ``led_on_time``, however late its main loop was), so a
+host so loaded that the process waits a quarter of a second for a core
+stops the capture, honestly.  Where the operating system allows it, the
+process is started at a raised scheduling priority (``CONTROLLER_NICE``),
+as a stand-in for the MCU's own core; where it does not (an unprivileged
+user cannot lower a nice value) it runs at the host's priority and the
+latch does what it must.
 """
 
 from __future__ import annotations
@@ -17,6 +28,7 @@ from pathlib import Path
 
 from dome_host.errors import HardwareError
 
+CONTROLLER_NICE = -10          # the native controller's nice value, where the OS lets us raise it
 DEFAULT_BINARY = Path(__file__).resolve().parents[3] / "build" / "firmware" / "native" / "facedome-fw"
 
 
@@ -63,6 +75,7 @@ def start_controller(workdir: Path, extra_args: tuple[str, ...] = (), timeout_s:
     proc = subprocess.Popen([str(binary), "--link", str(link), "--trace", str(trace), *extra_args],
                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
                             start_new_session=True)
+    _raise_priority(proc.pid)
     deadline = time.monotonic() + timeout_s
     pty_path = None
     while time.monotonic() < deadline and pty_path is None:
@@ -80,3 +93,12 @@ def start_controller(workdir: Path, extra_args: tuple[str, ...] = (), timeout_s:
         raise HardwareError("the native controller never said where its link is",
                             hint=f"run {binary} --link /tmp/x by hand to see what it prints")
     return ControllerProcess(proc, pty_path, link, trace)
+
+
+def _raise_priority(pid: int) -> bool:
+    """Give the controller process ``CONTROLLER_NICE``; False (and nothing changed) where not allowed."""
+    try:
+        os.setpriority(os.PRIO_PROCESS, pid, CONTROLLER_NICE)
+        return True
+    except (PermissionError, OSError):
+        return False
