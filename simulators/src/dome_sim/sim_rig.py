@@ -13,8 +13,13 @@ The default frame size keeps ``make demo`` inside its 15 minutes on a
 
 from __future__ import annotations
 
+from dataclasses import replace
+
+import numpy as np
+
 from dome_sim.geodesic import paper_rig
 from dome_sim.rig import Rig
+from dome_sim.sensor import SensorModel
 
 SIM_RIG = {"seed": 3, "size_px": 320, "n_leds": 150}
 SENSORS = ("full", "linear")
@@ -26,6 +31,22 @@ def paper_sim_rig(seed: int = SIM_RIG["seed"], size_px: int = SIM_RIG["size_px"]
                   n_leds: int = SIM_RIG["n_leds"]) -> Rig:
     """The paper's geodesic dome (:func:`dome_sim.geodesic.paper_rig`) at the simulated rig's defaults."""
     return paper_rig(seed=int(seed), size_px=int(size_px), n_leds=int(n_leds))
+
+
+def calibration_sensor(cam, name: str, seed: int, noise: bool = True) -> SensorModel:
+    """The calibration rig's model of camera ``cam`` for the rig option ``sensor``.
+
+    ``full``: :meth:`SensorModel.from_camera` with its drawn defects, demosaicing (what
+    ``sensor_effects("full")`` gives the capture's cameras); ``linear``: the capture's linear
+    camera (:meth:`dome_sim.camera.SimCamera.expose`): linear response, no mosaic, vignetting,
+    pixel non-uniformity or crosstalk, the same gain, black level and noise.
+    """
+    if name not in SENSORS:
+        raise ValueError(f"rig option sensor={name!r}: choose one of {list(SENSORS)}")
+    if name == "full":
+        return SensorModel.from_camera(cam, seed=seed, demosaic=True, noise=noise)
+    model = SensorModel.from_camera(cam, seed=seed, bayer=False, vignetting=False, nonlinear=False, noise=noise)
+    return replace(model, crosstalk=np.eye(3), prnu_sigma=0.0, dark_counts_per_s=0.0)
 
 
 def sensor_effects(name: str, noise: bool = True) -> dict | None:

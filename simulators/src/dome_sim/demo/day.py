@@ -68,7 +68,7 @@ def rig_options(settings: DemoSettings) -> dict:
 
 
 def _calibrate(store: Path, settings: DemoSettings) -> Path:
-    rig = load_rig("sim", **rig_options(settings))
+    rig = load_rig("sim", **rig_options(settings), sensor=settings.sensor)
     ok, results, folder = run_daily(rig, store, echo=lambda s: print("      " + s, flush=True))
     if not ok:
         failed = results[-1]

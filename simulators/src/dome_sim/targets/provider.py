@@ -28,7 +28,7 @@ from dome_calibration.targets import TargetPose
 from dome_sim.geodesic import CAMERA_LAYOUT_DEG, direction_from_angles, select_led_directions
 from dome_sim.leds import LedModel
 from dome_sim.sensor import SensorModel
-from dome_sim.sim_rig import SIM_RIG, paper_sim_rig
+from dome_sim.sim_rig import SIM_RIG, calibration_sensor, paper_sim_rig
 from dome_sim.targets.fiber import SimFiberRig
 from dome_sim.targets.planar import CharucoScene, ChartScene, FlatScene, render_flat
 
@@ -45,6 +45,8 @@ class SimCalibrationRig:
     size_px : int, image width (the height keeps the 1300 x 1030 aspect)
     n_leds : int, LEDs on the dome (the most frontal of the geodesic vertices)
     seed : int, seeds the rig, the beams, the sensors and the noise
+    sensor : ``full`` (the rich sensor model) or ``linear`` (the capture rig's ideal camera:
+        linear, no mosaic, vignetting or crosstalk), as the capture rig's option of that name
     day : float, days since day 0 (LED drift)
     dimmed : dict, channel -> factor, LEDs dimmed on this day
     """
@@ -52,14 +54,13 @@ class SimCalibrationRig:
     def __init__(self, size_px: int = SIM_RIG["size_px"], n_leds: int = SIM_RIG["n_leds"],
                  seed: int = SIM_RIG["seed"], day: float = 0.0,
                  dimmed: dict | None = None, missing_cameras=(), target_offset_mm=(0.0, 0.0, 0.0),
-                 overexpose: float = 1.0, noise: bool = True, fiber: bool = True):
+                 overexpose: float = 1.0, noise: bool = True, fiber: bool = True, sensor: str = "full"):
         self.rig = paper_sim_rig(seed=seed, size_px=size_px, n_leds=n_leds)
         self.leds = LedModel.from_rig(self.rig, seed=seed)
         for ch, factor in (dimmed or {}).items():
             self.leds = self.leds.with_dimmed(int(ch), factor, from_day=0.0)
         self.day = float(day)
-        self.sensors = {c.name: SensorModel.from_camera(c, seed=seed, demosaic=True, noise=noise)
-                        for c in self.rig.cameras}
+        self.sensors = {c.name: calibration_sensor(c, sensor, seed, noise) for c in self.rig.cameras}
         self._vignette = {n: s.vignetting_map() for n, s in self.sensors.items()}
         self.specs = {c.name: c for c in self.rig.cameras}
         self.rng = np.random.default_rng([seed, int(day * 1000), 0xCA1])
