@@ -9,15 +9,18 @@ same formula (the tests compare the two), without the NumPy temporaries::
     E = I0 * drift * cos(theta)^p * max(1 + a_u (d . u) + a_v (d . v), 0) * max(wi . n, 0) / |P - p|^2
 
 with ``d = -wi`` the emission direction, zero behind the LED (``d . aim <= 0``).
+It runs on one thread: the calibration calls it thousands of times on ~30k
+points each, where a parallel region's start costs more than it saves (and
+on a loaded machine much more: 33 ms against 4 ms a call, measured).
 """
 
 from __future__ import annotations
 
 import numpy as np
-from numba import njit, prange
+from numba import njit
 
 
-@njit(cache=True, parallel=True)
+@njit(cache=True)
 def plane_irradiance(points_mm, normal, led_mm, aim, u, v, exponent, asym_u, asym_v, intensity):
     """Irradiance (N, C) at ``points_mm`` (N, 3) on a plane of unit ``normal`` (3,) from one LED.
 
@@ -25,7 +28,7 @@ def plane_irradiance(points_mm, normal, led_mm, aim, u, v, exponent, asym_u, asy
     """
     n = points_mm.shape[0]
     out = np.zeros((n, intensity.shape[0]))
-    for i in prange(n):
+    for i in range(n):
         tx = led_mm[0] - points_mm[i, 0]
         ty = led_mm[1] - points_mm[i, 1]
         tz = led_mm[2] - points_mm[i, 2]
