@@ -109,6 +109,7 @@ def run_brackets(
     temperature_c: float = 20.0,
     settle_timeout_s: float = 10.0,
     stop: Callable[[int, np.ndarray], bool] | None = None,
+    next_bracket: Callable[[int, np.ndarray], int | None] | None = None,
 ) -> Brackets:
     """Run the lit sequence: settle, source on, brackets, source off.
 
@@ -125,6 +126,11 @@ def run_brackets(
     stop : callable(k, frame) -> bool, optional
         Called after each frame; True ends the sequence early (adaptive
         bracketing).
+    next_bracket : callable(k, frame) -> int or None, optional
+        Called after each frame instead of stepping to ``k + 1``: the index
+        of the next bracket to capture (greater than ``k``), or None to end
+        (sparse bracketing, :class:`fiber_sensor.bracket_plan.DynamicRangePlan`).
+        The frames come back in capture order, with their exposures.
 
     Returns
     -------
@@ -141,22 +147,37 @@ def run_brackets(
     if not head.wait_settled(settle_timeout_s):
         raise VacuumError(f"vacuum did not settle within {settle_timeout_s} s: check the "
                           "membrane seal and the pump; nothing was captured")
-    frames, start, early = [], time.perf_counter(), False
+    if stop is not None and next_bracket is not None:
+        raise ValueError("give either a stop rule or a next-bracket rule, not both")
+    frames, taken, start, early = [], [], time.perf_counter(), False
     head.source_on()
     try:
-        for k, t in enumerate(exposures):
+        k = 0
+        while k is not None:
+            t = exposures[k]
             if not head.vacuum_ok():
                 raise VacuumLostError(k, float(t), exposures.size)
             frame = camera.capture(float(t), temperature_c)
             if not head.vacuum_ok():  # lost during the exposure: the frame is invalid
                 raise VacuumLostError(k, float(t), exposures.size)
             frames.append(frame)
-            if stop is not None and k + 1 < exposures.size and stop(k, frame):
-                early = True
-                break
+            taken.append(k)
+            if next_bracket is not None:
+                nxt = next_bracket(k, frame)
+                if nxt is not None and not k < nxt < exposures.size:
+                    raise ValueError(f"the next-bracket rule chose bracket {nxt} after {k} of "
+                                     f"{exposures.size}; it must move forward within the ladder")
+                early = nxt is None and k + 1 < exposures.size
+                k = nxt
+            elif k + 1 >= exposures.size:
+                k = None
+            elif stop is not None and stop(k, frame):
+                early, k = True, None
+            else:
+                k += 1
     finally:
         head.source_off()
-    return Brackets(np.stack(frames), exposures[: len(frames)].copy(), float(temperature_c),
+    return Brackets(np.stack(frames), exposures[taken].copy(), float(temperature_c),
                     True, 1, time.perf_counter() - start, early)
 
 
