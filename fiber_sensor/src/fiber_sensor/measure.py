@@ -33,6 +33,7 @@ from pathlib import Path
 import numpy as np
 
 from fiber_sensor.adaptive import WellExposedStop
+from fiber_sensor.bracket_plan import DynamicRangePlan
 from fiber_sensor.calibration import FiberCalibration
 from fiber_sensor.hdr import HdrImage, merge_brackets
 from fiber_sensor.profile import FiberProfile, radial_profile, write_profile_csv
@@ -130,7 +131,7 @@ def _write_atomic(path: Path, write) -> None:
 
 def measure_site(camera, head, calibration: FiberCalibration, site_dir, *, site: str,
                  subject: str = "", temperature_c: float = 20.0, exposures_s=None,
-                 adaptive: bool = False, darks: Brackets | None = None, n_dark: int = 1,
+                 adaptive: bool = False, sparse: bool = False, darks: Brackets | None = None, n_dark: int = 1,
                  settle_timeout_s: float = 10.0, models=MODELS, r_min_mm=None,
                  snr_min: float = 3.0, stop_kwargs: dict | None = None) -> SiteResult:
     """Measure one site and write its folder.
@@ -150,6 +151,10 @@ def measure_site(camera, head, calibration: FiberCalibration, site_dir, *, site:
         Brackets (default 23 at 2/3 stop).
     adaptive : bool
         Stop early with :class:`fiber_sensor.adaptive.WellExposedStop`.
+    sparse : bool
+        Take only the brackets the site's dynamic range needs, within half the
+        paper's time (:class:`fiber_sensor.bracket_plan.DynamicRangePlan`;
+        ``stop_kwargs`` go to it instead).
     darks : Brackets, optional
         Dark frames covering the exposures used; captured if None.
     n_dark : int
@@ -173,8 +178,11 @@ def measure_site(camera, head, calibration: FiberCalibration, site_dir, *, site:
     os.mkdir(folder)  # claims the folder; FileExistsError if present
     try:
         exposures = bracket_exposures_s() if exposures_s is None else np.asarray(exposures_s, float)
+        if adaptive and sparse:
+            raise ValueError("choose adaptive or sparse bracketing, not both")
         stop = WellExposedStop(calibration, exposures, **(stop_kwargs or {})) if adaptive else None
-        br = run_brackets(camera, head, exposures, temperature_c, settle_timeout_s, stop)
+        plan = DynamicRangePlan(calibration, exposures, **(stop_kwargs or {})) if sparse else None
+        br = run_brackets(camera, head, exposures, temperature_c, settle_timeout_s, stop, next_bracket=plan)
         if darks is None:
             darks = capture_darks(camera, head, br.exposures_s, temperature_c, n_dark)
     except BaseException:

@@ -24,6 +24,12 @@ def register(nouns) -> None:
                    help="fiber-sensor.json (default: the one of the session's calibration set)")
     m.add_argument("--adaptive", action="store_true",
                    help="stop bracketing once every fiber is well exposed (faster, see docs/fiber-sensor.md)")
+    m.add_argument("--sparse", action="store_true",
+                   help="only the brackets the site's dynamic range needs, at most half the paper's 88 s "
+                        "(docs/accuracy-speed.md)")
+    m.add_argument("--preset", choices=("default", "fast", "accurate"), default=None,
+                   help="bracketing of a time/accuracy preset (skin_model.pipeline.presets): "
+                        "default and accurate run all 23 brackets, fast the sparse plan")
     m.add_argument("--temperature-c", type=float, default=20.0, help="fiber camera sensor temperature")
     m.add_argument("--setpoint-kpa", type=float, default=5.0, help="membrane suction (firmware caps it)")
     add_rig_arguments(m)
@@ -31,10 +37,19 @@ def register(nouns) -> None:
 
 
 def fiber_measure(args) -> dict:
+    adaptive, sparse = args.adaptive, args.sparse
+    if args.preset is not None:
+        from skin_model.pipeline.presets import preset
+        if adaptive or sparse:
+            raise UsageError("--preset sets the bracketing; give it without --adaptive or --sparse")
+        mode = preset(args.preset).fiber_bracketing
+        adaptive, sparse = mode == "adaptive", mode == "sparse"
+    if adaptive and sparse:
+        raise UsageError("--adaptive and --sparse are two bracketing plans; choose one")
     spec = rig_spec(args)
     calibration = calibration_path(args.session, args.fiber_calibration)
     with open_rig(spec, parse_options(args.rig_opt)) as handle:
         if not hasattr(handle, "fiber_camera"):
             raise UsageError(f"the rig {spec!r} has no fiber sensor head")
-        return measure_with(handle, args.session, args.site, calibration, args.adaptive,
-                            args.temperature_c, args.setpoint_kpa)
+        return measure_with(handle, args.session, args.site, calibration, adaptive,
+                            args.temperature_c, args.setpoint_kpa, sparse=sparse)

@@ -38,6 +38,9 @@ def register(nouns) -> None:
     parser.add_argument("--target-vertices", type=int, default=None,
                         help="Loop-subdivide the scan to about this many vertices (paper: 700k-900k)")
     parser.add_argument("--map-size", type=int, default=2048, help="texture map size (default 2048)")
+    parser.add_argument("--preset", choices=("default", "fast", "accurate"), default="default",
+                        help="time/accuracy preset of the fit knobs (skin_model.pipeline.presets; "
+                             "measured in docs/accuracy-speed.md); --target-vertices overrides its density")
     parser.set_defaults(handler=_process)
 
 
@@ -74,12 +77,16 @@ def _partials(folder: Path) -> set[Path]:
 def _process(args):
     from skin_model.errors import ProcessingError
     from skin_model.pipeline.face_model_run import process_to_face_model
+    from skin_model.pipeline.presets import preset, process_options
     folder = session_folder(args.session, args.store)
     before = _partials(folder)
     try:
+        options = process_options(preset(args.preset))
+        if args.target_vertices is not None:
+            options["target_vertices"] = args.target_vertices
         summary = process_to_face_model(folder, progress=print, scheduler=args.scheduler,
-                                        chunk_vertices=args.chunk_vertices,
-                                        target_vertices=args.target_vertices, map_size=args.map_size)
+                                        chunk_vertices=args.chunk_vertices, map_size=args.map_size,
+                                        profile_model=preset(args.preset).profile_model, **options)
     except BaseException as exc:
         for partial in _partials(folder) - before:       # this run's half-made output
             shutil.rmtree(partial, ignore_errors=True)

@@ -79,7 +79,8 @@ class _SuctionTrace(threading.Thread):
 
 
 def measure_with(handle, session: Path, site: str, calibration_path: Path, adaptive: bool = False,
-                 temperature_c: float = 20.0, setpoint_kpa: float = 5.0, progress=print) -> dict:
+                 temperature_c: float = 20.0, setpoint_kpa: float = 5.0, progress=print,
+                 sparse: bool = False) -> dict:
     """Measure ``site`` on an open rig handle; returns the per-model sigma_tr."""
     from fiber_sensor import read_fiber_calibration
     from fiber_sensor.measure import measure_site
@@ -102,11 +103,12 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
         place(site)
     trace = _SuctionTrace(head)
     trace.start()
-    progress(f"  {site}: waiting for the membrane to settle at {setpoint_kpa:.1f} kPa, then 23 brackets")
+    ladder = "the brackets its dynamic range needs" if sparse else "23 brackets"
+    progress(f"  {site}: waiting for the membrane to settle at {setpoint_kpa:.1f} kPa, then {ladder}")
     try:
         result = measure_site(handle.fiber_camera, head, calibration, site_dir, site=site,
                               subject=manifest.get("subject", ""), temperature_c=temperature_c,
-                              adaptive=adaptive)
+                              adaptive=adaptive, sparse=sparse)
     except (VacuumLostError, VacuumError, SafetyShutdown) as exc:
         rows = trace.stop()
         status = _make_safe(head)

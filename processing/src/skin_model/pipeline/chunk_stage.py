@@ -32,10 +32,12 @@ def chunk_settings(counts: np.ndarray, max_uniform_lumitexels: int) -> dict:
     return {"k_discard": k_discard, "uniform_stride": max(1, math.ceil(len(counts) / max_uniform_lumitexels))}
 
 
-def chunk_stage(store, max_uniform_lumitexels: int, scheduler: str | None, progress=print) -> tuple[dict, dict]:
-    """The merged per-chunk results and the settings they were computed with."""
+def chunk_stage(store, max_uniform_lumitexels: int, scheduler: str | None, progress=print,
+                extra: dict | None = None) -> tuple[dict, dict]:
+    """The merged per-chunk results and the settings they were computed with (``extra``: more
+    :data:`skin_model.pipeline.stages.DEFAULTS` overrides, e.g. a preset's)."""
     counts = store.samples()
-    settings = chunk_settings(counts, max_uniform_lumitexels)
+    settings = {**(extra or {}), **chunk_settings(counts, max_uniform_lumitexels)}
     r = map_chunks(store, settings, scheduler=scheduler)
     progress(f"  albedo: {int(r['usable'].sum())} of {len(counts)} vertices have >= {MIN_SAMPLES} samples; "
              f"{len(store.ranges())} chunks {r['scheduler']}")

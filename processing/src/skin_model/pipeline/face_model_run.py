@@ -27,13 +27,14 @@ from skin_model.pipeline.process import process_session
 from skin_model.pipeline.subsurface import subsurface_stage
 
 
-def process_to_face_model(session_path, progress=print, **options) -> dict:
+def process_to_face_model(session_path, progress=print, profile_model: str = "pbd", **options) -> dict:
     """Process one session and write its face model package; returns the summary.
 
     Parameters
     ----------
     session_path : str or Path, a session folder
     progress : callable, one line of text per stage
+    profile_model : {"pbd", "dipole"}, the fiber sites' profile fit whose sigma_tr is reported
     **options : passed to :func:`process_session` (scheduler, chunk_vertices, map_size, ...)
 
     Returns
@@ -46,7 +47,7 @@ def process_to_face_model(session_path, progress=print, **options) -> dict:
     if summary["albedo_median"] is None:
         return {**summary, "face_model": None, "subsurface": None}
     progress("  subsurface: sigma_tr per fiber site, Eq. 16 inverted at sigma_tr_avg")
-    subsurface = subsurface_stage(session_path, np.asarray(summary["albedo_median"]))
+    subsurface = subsurface_stage(session_path, np.asarray(summary["albedo_median"]), model=profile_model)
     (derivatives / "subsurface.json").write_text(json.dumps(subsurface, indent=2))
     package = write_face_model_package(derivatives, subsurface)
     progress(f"  face model package: {package}")

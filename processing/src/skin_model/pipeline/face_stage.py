@@ -49,7 +49,8 @@ def uniform_fit(pool: dict, mask: np.ndarray, model: str = "torrance_sparrow", e
 
 def select_models(r: dict, labels: np.ndarray, names: dict, eta: float = ETA_SKIN) -> list:
     """Per region: per-vertex TS, per-vertex BP or one uniform TS, by BIC (Eq. 14 residuals)."""
-    both = np.isfinite(r["ts_rms"]) & np.isfinite(r["bp_rms"]) & (r["ts_n"] == r["bp_n"])
+    has_bp = bool(np.isfinite(r["bp_rms"]).any())        # Blinn-Phong may be switched off (stages.DEFAULTS)
+    both = np.isfinite(r["ts_rms"]) & ((np.isfinite(r["bp_rms"]) & (r["ts_n"] == r["bp_n"])) | (not has_bp))
     pool_v = r["pool_vertex"]
     in_pool = np.zeros(len(both), bool)
     in_pool[pool_v] = True
@@ -61,9 +62,10 @@ def select_models(r: dict, labels: np.ndarray, names: dict, eta: float = ETA_SKI
         mask = np.isin(pool_v, verts)
         uni = uniform_fit(r, mask, eta=eta)
         count = int(uni.n_samples)
-        cands = [per_lumitexel_candidate("per_vertex_torrance_sparrow", r["ts_rms"][verts], r["ts_n"][verts]),
-                 per_lumitexel_candidate("per_vertex_blinn_phong", r["bp_rms"][verts], r["bp_n"][verts]),
-                 Candidate("uniform_torrance_sparrow", float(uni.rms) ** 2 * count, count, 2)]
+        cands = [per_lumitexel_candidate("per_vertex_torrance_sparrow", r["ts_rms"][verts], r["ts_n"][verts])]
+        if has_bp:
+            cands.append(per_lumitexel_candidate("per_vertex_blinn_phong", r["bp_rms"][verts], r["bp_n"][verts]))
+        cands.append(Candidate("uniform_torrance_sparrow", float(uni.rms) ** 2 * count, count, 2))
         choice = choose(names.get(int(label), str(label)), cands, len(verts))
         choices.append((int(label), choice, uni))
     return choices

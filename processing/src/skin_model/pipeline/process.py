@@ -58,7 +58,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                     chunk_vertices: int = 4096, target_vertices: int | None = None, map_size: int = 2048,
                     regions: np.ndarray | None = None, region_names: dict | None = None,
                     max_uniform_lumitexels: int = 16384, refine: bool = True, write_maps: bool = True,
-                    specular_normals: str = "diffuse") -> dict:
+                    specular_normals: str = "diffuse", stage_settings: dict | None = None) -> dict:
     """Run every stage on one session; returns the summary it also writes.
 
     Parameters
@@ -86,6 +86,10 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     specular_normals : {"diffuse", "mesh"}, default "diffuse"
         The normals of the specular pass (:mod:`skin_model.pipeline.specular_refit`);
         "mesh" keeps the first pass's fits (docs/processing.md measures each).
+    stage_settings : dict, optional
+        Overrides of :data:`skin_model.pipeline.stages.DEFAULTS` for every chunk (a preset's
+        ``brdf_grid``, ``albedo_refine_iterations``, ``blinn_phong``:
+        :func:`skin_model.pipeline.presets.stage_settings`).
     """
     t_start = time.perf_counter()
     session, calib_folder, scan = open_session(session_path)
@@ -100,7 +104,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     labels, names = _labels(regions, region_names, V)
     store, timings["lumitexels_s"], warnings = lumitexel_stage(session, calib_folder, mesh, partial,
                                                                chunk_vertices, progress)            # 2
-    r, settings = chunk_stage(store, max_uniform_lumitexels, scheduler, progress)                  # 3
+    r, settings = chunk_stage(store, max_uniform_lumitexels, scheduler, progress, stage_settings)  # 3
     for key in ("albedo_s", "brdf_s", "normals_s", "read_s"):
         timings[key] = r["timings"][key]
     timings["chunk_stage_wall_s"] = r["wall_s"]

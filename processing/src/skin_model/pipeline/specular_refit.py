@@ -49,7 +49,7 @@ from skin_model.albedo import diffuse_albedo_ragged
 from skin_model.albedo_refine import refine_albedo_ragged
 from skin_model.fit import FitStatus, fit_brdf_ragged
 from skin_model.pipeline.chunks import LumitexelStore
-from skin_model.pipeline.stages import DEFAULTS, specular_grey
+from skin_model.pipeline.stages import DEFAULTS, blinn_phong_fit, specular_grey
 
 MIN_COS = 1e-3          # a sample at more than ~89.9 degrees to the corrected normal is dropped
 
@@ -143,12 +143,13 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict) ->
     iterations = int(cfg["albedo_refine_iterations"])
     for it in range(1 + iterations):
         fs = specular_grey(off, n_s, wi, wo, fr_d, np.where(usable[:, None], albedo, 0.0), eta)   # Eq. 10
-        ts = fit_brdf_ragged(off, n_s, wi, wo, fs, model="torrance_sparrow", eta=eta)            # Eq. 14
+        ts = fit_brdf_ragged(off, n_s, wi, wo, fs, model="torrance_sparrow", eta=eta,
+                             n_grid=int(cfg["brdf_grid"]))                                       # Eq. 14
         if it == iterations:
             break
         albedo = refine_albedo_ragged(off, n_s, wi, wo, fr_d, albedo, ts.rho_s, ts.shape_param,
                                       usable & (ts.status == FitStatus.FITTED), eta)
-    bp = fit_brdf_ragged(off, n_s, wi, wo, fs, model="blinn_phong", eta=eta)                    # Eq. 14
+    bp = blinn_phong_fit(off, n_s, wi, wo, fs, cfg)                                             # Eq. 14
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fields("ts", ts, usable, V))
     out.update(_fields("bp", bp, usable, V))

@@ -38,6 +38,7 @@ from skin_model.albedo import diffuse_albedo_ragged, transmittance
 from skin_model.albedo_refine import refine_albedo_ragged
 from skin_model.brdf.fresnel import ETA_SKIN
 from skin_model.fit import FitStatus, fit_brdf_ragged
+from skin_model.fit.result import BrdfFit
 from skin_model.normals.micro import micro_normals_ragged
 from skin_model.normals.photometric import photometric_normals_ragged
 from skin_model.pipeline.chunks import LumitexelStore
@@ -51,6 +52,8 @@ DEFAULTS = {
     "uniform_stride": 1,          # every stride-th vertex enters the uniform fits' sample pool
     "micro_max_deg": 35.0,
     "albedo_refine_iterations": 1,  # 0: Eq. 9 exactly; 1: subtract the fitted lobe once (albedo_refine)
+    "brdf_grid": 8,               # coarse-grid nodes of each lobe fit (fit_brdf's n_grid)
+    "blinn_phong": True,          # also fit Blinn-Phong per lumitexel (for the per-region model choice)
 }
 
 
@@ -109,6 +112,19 @@ def specular_grey(offsets, n, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_S
     return out
 
 
+def blinn_phong_fit(off, n_s, wi, wo, fs, cfg: dict):
+    """Eq. 14 with the Blinn-Phong lobe, or, with ``cfg["blinn_phong"]`` off, a fit declined for every
+    lumitexel (NaN, status -1 as for an unusable lumitexel): the per-region choice then has
+    Torrance-Sparrow alone."""
+    if cfg["blinn_phong"]:
+        return fit_brdf_ragged(off, n_s, wi, wo, fs, model="blinn_phong", eta=cfg["eta"],
+                               n_grid=int(cfg["brdf_grid"]))
+    V = len(off) - 1
+    nan = np.full(V, np.nan)
+    return BrdfFit("blinn_phong", nan, nan.copy(), nan.copy(), np.full(V, -1, np.int8),
+                   np.zeros(V, np.int32))
+
+
 def _fit_fields(prefix: str, fit, usable: np.ndarray, V: int) -> dict:
     out = {f"{prefix}_rho_s": np.full(V, np.nan), f"{prefix}_shape": np.full(V, np.nan),
            f"{prefix}_rms": np.full(V, np.nan), f"{prefix}_status": np.full(V, -1, np.int8),
@@ -163,14 +179,15 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     t = time.perf_counter()
     for it in range(1 + int(cfg["albedo_refine_iterations"])):
         fs = specular_grey(off, n_s, lt.wi, lt.wo, lt.fr, np.where(usable[:, None], albedo, 0.0), eta)
-        ts = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="torrance_sparrow", eta=eta)   # Eq. 14
+        ts = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="torrance_sparrow", eta=eta,
+                             n_grid=int(cfg["brdf_grid"]))                                    # Eq. 14
         if it == int(cfg["albedo_refine_iterations"]):
             break
         albedo = refine_albedo_ragged(off, n_s, lt.wi, lt.wo, lt.fr, albedo, ts.rho_s, ts.shape_param,
                                       usable & (ts.status == FitStatus.FITTED), eta)
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
-    bp = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="blinn_phong", eta=eta)           # Eq. 14
+    bp = blinn_phong_fit(off, n_s, lt.wi, lt.wo, fs, cfg)
     out.update(_fit_fields("bp", bp, usable, V))
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()

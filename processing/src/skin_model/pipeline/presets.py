@@ -1,0 +1,107 @@
+"""The knobs that trade time for accuracy, their defaults, and the fast and accurate presets.
+
+Defined here once; ``dome process --preset``, ``dome fiber measure
+--preset`` and ``dome bench tradeoff`` read them from this module, and
+docs/accuracy-speed.md quotes the time and the error each measured.
+
+Knobs (``default`` is what every command does without a preset):
+
+=====================  ==============================  =========  =========  ===========
+knob                   what it sets                    default    fast       accurate
+=====================  ==============================  =========  =========  ===========
+leds                   LEDs lit per capture            150        38         150
+exposures              exposures per LED (HDR)         2          1          2
+hdr_weights            merge weights (``merge_hdr``)   time       time       min_variance
+target_vertices        lumitexel density (subdivide)   None       None       None
+brdf_grid              coarse-grid nodes per fit       8          4          8
+albedo_refine          albedo/lobe iterations          1          0          1
+blinn_phong            also fit Blinn-Phong + BIC      True       False      True
+specular_normals       refit pass on corrected normal  diffuse    mesh       diffuse
+refine_positions       Nehab position refinement       True       False      True
+profile_model          subsurface profile fit          pbd        pbd        pbd
+fiber_bracketing       fiber sensor sequence           full       sparse     full
+=====================  ==============================  =========  =========  ===========
+
+``leds``, ``exposures`` and ``hdr_weights`` are the capture's and the HDR
+merge's (the bench simulates them); ``target_vertices`` stays None (the
+scan's own density) in every preset, since the density a face needs is the
+scan's (the bench measures what fewer vertices cost).  ``fiber_bracketing``
+is ``full`` (the paper's 23 brackets), ``adaptive``
+(:class:`fiber_sensor.WellExposedStop`) or ``sparse``
+(:class:`fiber_sensor.bracket_plan.DynamicRangePlan`, at most half the
+time).
+"""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, replace
+
+__all__ = ["Preset", "DEFAULT", "PRESETS", "preset", "stage_settings", "process_options"]
+
+HDR_WEIGHTS = ("time", "min_variance")
+FIBER_BRACKETING = ("full", "adaptive", "sparse")
+PROFILE_MODELS = ("dipole", "pbd")
+
+
+@dataclass(frozen=True)
+class Preset:
+    """One value per knob (module docstring)."""
+
+    leds: int = 150
+    exposures: int = 2
+    hdr_weights: str = "time"
+    target_vertices: int | None = None
+    brdf_grid: int = 8
+    albedo_refine: int = 1
+    blinn_phong: bool = True
+    specular_normals: str = "diffuse"
+    refine_positions: bool = True
+    profile_model: str = "pbd"
+    fiber_bracketing: str = "full"
+
+    def __post_init__(self):
+        checks = [(self.leds in (150, 75, 38), f"leds must be 150, 75 or 38 (every 1st, 2nd or 4th LED), "
+                                               f"got {self.leds}"),
+                  (self.exposures in (1, 2), f"exposures must be 1 or 2, got {self.exposures}"),
+                  (self.hdr_weights in HDR_WEIGHTS, f"hdr_weights must be one of {HDR_WEIGHTS}"),
+                  (self.brdf_grid >= 3, f"brdf_grid must be at least 3, got {self.brdf_grid}"),
+                  (self.albedo_refine >= 0, f"albedo_refine must be >= 0, got {self.albedo_refine}"),
+                  (self.specular_normals in ("mesh", "diffuse"), "specular_normals must be mesh or diffuse"),
+                  (self.profile_model in PROFILE_MODELS, f"profile_model must be one of {PROFILE_MODELS}"),
+                  (self.fiber_bracketing in FIBER_BRACKETING,
+                   f"fiber_bracketing must be one of {FIBER_BRACKETING}")]
+        for ok, message in checks:
+            if not ok:
+                raise ValueError(message)
+
+    def as_dict(self) -> dict:
+        return asdict(self)
+
+
+DEFAULT = Preset()
+PRESETS = {
+    "default": DEFAULT,
+    "fast": replace(DEFAULT, leds=38, exposures=1, brdf_grid=4, albedo_refine=0, blinn_phong=False,
+                    specular_normals="mesh", refine_positions=False, fiber_bracketing="sparse"),
+    "accurate": replace(DEFAULT, hdr_weights="min_variance"),
+}
+
+
+def preset(name: str) -> Preset:
+    """The preset called ``name`` ("default", "fast", "accurate"); ValueError naming the choices."""
+    try:
+        return PRESETS[name]
+    except KeyError:
+        raise ValueError(f"no preset {name!r}; choose one of {sorted(PRESETS)}") from None
+
+
+def stage_settings(p: Preset) -> dict:
+    """The per-chunk stage settings (:data:`skin_model.pipeline.stages.DEFAULTS` overrides) of ``p``."""
+    return {"brdf_grid": p.brdf_grid, "albedo_refine_iterations": p.albedo_refine,
+            "blinn_phong": p.blinn_phong}
+
+
+def process_options(p: Preset) -> dict:
+    """Keyword arguments of :func:`skin_model.pipeline.process.process_session` for ``p``."""
+    return {"target_vertices": p.target_vertices, "refine": p.refine_positions,
+            "specular_normals": p.specular_normals, "stage_settings": stage_settings(p)}
