@@ -37,13 +37,14 @@ def register(nouns) -> None:
 
 
 def fiber_measure(args) -> dict:
-    adaptive, sparse = args.adaptive, args.sparse
+    adaptive, sparse, budget_s = args.adaptive, args.sparse, None
     if args.preset is not None:
         from skin_model.pipeline.presets import preset
         if adaptive or sparse:
             raise UsageError("--preset sets the bracketing; give it without --adaptive or --sparse")
         mode = preset(args.preset).fiber_bracketing
         adaptive, sparse = mode == "adaptive", mode == "sparse"
+        budget_s = preset(args.preset).fiber_budget_s
     if adaptive and sparse:
         raise UsageError("--adaptive and --sparse are two bracketing plans; choose one")
     spec = rig_spec(args)
@@ -52,4 +53,4 @@ def fiber_measure(args) -> dict:
         if not hasattr(handle, "fiber_camera"):
             raise UsageError(f"the rig {spec!r} has no fiber sensor head")
         return measure_with(handle, args.session, args.site, calibration, adaptive,
-                            args.temperature_c, args.setpoint_kpa, sparse=sparse)
+                            args.temperature_c, args.setpoint_kpa, sparse=sparse, budget_s=budget_s)

@@ -80,7 +80,7 @@ class _SuctionTrace(threading.Thread):
 
 def measure_with(handle, session: Path, site: str, calibration_path: Path, adaptive: bool = False,
                  temperature_c: float = 20.0, setpoint_kpa: float = 5.0, progress=print,
-                 sparse: bool = False) -> dict:
+                 sparse: bool = False, budget_s: float | None = None) -> dict:
     """Measure ``site`` on an open rig handle; returns the per-model sigma_tr."""
     from fiber_sensor import read_fiber_calibration
     from fiber_sensor.measure import measure_site
@@ -108,7 +108,8 @@ def measure_with(handle, session: Path, site: str, calibration_path: Path, adapt
     try:
         result = measure_site(handle.fiber_camera, head, calibration, site_dir, site=site,
                               subject=manifest.get("subject", ""), temperature_c=temperature_c,
-                              adaptive=adaptive, sparse=sparse)
+                              adaptive=adaptive, sparse=sparse,
+                              stop_kwargs={"budget_s": budget_s} if sparse and budget_s else None)
     except (VacuumLostError, VacuumError, SafetyShutdown) as exc:
         rows = trace.stop()
         status = _make_safe(head)

@@ -6,23 +6,24 @@ docs/accuracy-speed.md quotes the time and the error each measured.
 
 Knobs (``default`` is what every command does without a preset):
 
-=====================  ==============================  =========  =========  ===========
-knob                   what it sets                    default    fast       accurate
-=====================  ==============================  =========  =========  ===========
-leds                   LEDs lit per capture            150        38         150
-exposures              exposures per LED (HDR)         2          1          2
-hdr_weights            merge weights (``merge_hdr``)   time       time       min_variance
-target_vertices        lumitexel density (subdivide)   None       None       None
-brdf_grid              coarse-grid nodes per fit       8          4          8
-albedo_refine          albedo/lobe iterations          1          0          1
-blinn_phong            also fit Blinn-Phong + BIC      True       False      True
-specular_normals       refit pass on corrected normal  diffuse    mesh       diffuse
-refine_positions       Nehab position refinement       True       False      True
-profile_model          subsurface profile fit          pbd        pbd        pbd
-fiber_bracketing       fiber sensor sequence           full       sparse     full
-=====================  ==============================  =========  =========  ===========
+=====================  ==============================  ===========  ========  ===========
+knob                   what it sets                    default      fast      accurate
+=====================  ==============================  ===========  ========  ===========
+leds                   LEDs lit per capture            150          38        150
+exposures_us           exposures per LED (HDR), us     4000 24000   24000     4000 24000
+hdr_weights            merge weights (``merge_hdr``)   time         time      time
+target_vertices        lumitexel density (subdivide)   None         None      None
+brdf_grid              coarse-grid nodes per fit       8            4         8
+albedo_refine          albedo/lobe iterations          1            1         2
+blinn_phong            also fit Blinn-Phong + BIC      True         False     True
+specular_normals       refit pass on corrected normal  diffuse      diffuse   diffuse
+refine_positions       Nehab position refinement       True         False     True
+profile_model          subsurface profile fit          pbd          pbd       pbd
+fiber_bracketing       fiber sensor sequence           full         sparse    full
+fiber_budget_s         sparse plan's time budget, s    40           10        40
+=====================  ==============================  ===========  ========  ===========
 
-``leds``, ``exposures`` and ``hdr_weights`` are the capture's and the HDR
+``leds``, ``exposures_us`` and ``hdr_weights`` are the capture's and the HDR
 merge's (the bench simulates them); ``target_vertices`` stays None (the
 scan's own density) in every preset, since the density a face needs is the
 scan's (the bench measures what fewer vertices cost).  ``fiber_bracketing``
@@ -48,7 +49,7 @@ class Preset:
     """One value per knob (module docstring)."""
 
     leds: int = 150
-    exposures: int = 2
+    exposures_us: tuple = (4000, 24000)
     hdr_weights: str = "time"
     target_vertices: int | None = None
     brdf_grid: int = 8
@@ -58,18 +59,21 @@ class Preset:
     refine_positions: bool = True
     profile_model: str = "pbd"
     fiber_bracketing: str = "full"
+    fiber_budget_s: float = 40.0
 
     def __post_init__(self):
         checks = [(self.leds in (150, 75, 38), f"leds must be 150, 75 or 38 (every 1st, 2nd or 4th LED), "
                                                f"got {self.leds}"),
-                  (self.exposures in (1, 2), f"exposures must be 1 or 2, got {self.exposures}"),
+                  (len(self.exposures_us) in (1, 2) and all(int(t) > 0 for t in self.exposures_us),
+                   f"exposures_us must hold one or two positive times, got {self.exposures_us}"),
                   (self.hdr_weights in HDR_WEIGHTS, f"hdr_weights must be one of {HDR_WEIGHTS}"),
                   (self.brdf_grid >= 3, f"brdf_grid must be at least 3, got {self.brdf_grid}"),
                   (self.albedo_refine >= 0, f"albedo_refine must be >= 0, got {self.albedo_refine}"),
                   (self.specular_normals in ("mesh", "diffuse"), "specular_normals must be mesh or diffuse"),
                   (self.profile_model in PROFILE_MODELS, f"profile_model must be one of {PROFILE_MODELS}"),
                   (self.fiber_bracketing in FIBER_BRACKETING,
-                   f"fiber_bracketing must be one of {FIBER_BRACKETING}")]
+                   f"fiber_bracketing must be one of {FIBER_BRACKETING}"),
+                  (self.fiber_budget_s > 0, f"fiber_budget_s must be positive, got {self.fiber_budget_s}")]
         for ok, message in checks:
             if not ok:
                 raise ValueError(message)
@@ -81,9 +85,9 @@ class Preset:
 DEFAULT = Preset()
 PRESETS = {
     "default": DEFAULT,
-    "fast": replace(DEFAULT, leds=38, exposures=1, brdf_grid=4, albedo_refine=0, blinn_phong=False,
-                    specular_normals="mesh", refine_positions=False, fiber_bracketing="sparse"),
-    "accurate": replace(DEFAULT, hdr_weights="min_variance"),
+    "fast": replace(DEFAULT, leds=38, exposures_us=(24000,), brdf_grid=4, blinn_phong=False,
+                    refine_positions=False, fiber_bracketing="sparse", fiber_budget_s=10.0),
+    "accurate": replace(DEFAULT, albedo_refine=2),
 }
 
 

@@ -37,8 +37,11 @@ from skin_model.subsurface import fit_profile
 
 PLANS = ("full", "adaptive", "sparse", "full_repeat")
 PROFILE_MODELS = ("dipole", "pbd")
-# the simulated skin types: Table 1's three sites, two subjects each (sigma_tr drawn per subject)
-SITE_TYPES = (("forehead", 0), ("forehead", 1), ("cheek", 0), ("cheek", 1), ("neck", 0), ("neck", 1))
+# The simulated skin types: Table 1's forehead and cheek, three subjects each (sigma_tr drawn per subject;
+# together 0.14-2.8 / mm, the most and the least translucent of the draws 0-7).  Draws whose sigma_t'
+# exceeds ~5.9 / mm (forehead 2, neck 0) are not tallied by the unit-scale Monte Carlo
+# table out to the 10 mm fiber (dome_sim.sensor_head.media) and are left out.
+SITE_TYPES = (("forehead", 0), ("forehead", 1), ("forehead", 5), ("cheek", 0), ("cheek", 1), ("cheek", 5))
 
 
 def _noise_reseed(sim: SensorHeadSim, seed: int) -> None:

@@ -1,0 +1,1 @@
+"""The trade study of time against accuracy (``dome bench tradeoff``, docs/accuracy-speed.md)."""
