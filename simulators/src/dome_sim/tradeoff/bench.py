@@ -19,7 +19,10 @@ both profile models), the sparse plan at the fast preset's budget too, and
 the two profile models (fit time, sigma_tr error against the Monte Carlo
 truth).
 
-The Pareto front is computed over ``time_s`` against the *parameter
+The Pareto front is computed over ``cost_s`` (the capture plus the
+processing's *CPU* seconds: on the shared 2-core machine the wall time of
+the same setting moves by tens of percent with the other users' load, the
+CPU time much less; both are in the table) against the *parameter
 error*, the mean of the median relative errors of albedo, rho_s and m; a
 second mask marks the settings no other beats in time and every error
 (albedo, rho_s, m, normal angle) at once.  ``--out DIR`` writes
@@ -44,6 +47,7 @@ from skin_model.pipeline.presets import DEFAULT, PRESETS
 
 GRID = {"full": {"default": (45, 57), "coarse": (32, 41), "dense": (63, 81), "warm": (24, 31)},
         "quick": {"default": (32, 41), "coarse": (24, 31), "dense": (45, 57), "warm": (16, 21)}}
+DETERMINED_REL_STD = 0.10
 FIBER_SITES = {"full": "SITE_TYPES of dome_sim.sensor_head.bracket_study", "quick": (("forehead", 1), ("cheek", 0))}
 
 
@@ -96,13 +100,14 @@ def run_processing(scale: str, folder: Path, say) -> list[dict]:
         sub = make_subject(*grids[grid])
         r = run_setting(sub, reference, p, folder / "run")
         r.update(name=name, preset=p.as_dict(), grid=list(grids[grid]),
-                 time_s=r["capture_s"] + r["process_s"], parameter_error=parameter_error(r["errors"]))
+                 time_s=r["capture_s"] + r["process_s"], cost_s=r["capture_s"] + r["process_cpu_s"],
+                 parameter_error=parameter_error(r["errors"]))
         e = r["errors"]
         say(f"  {name:<20} V={r['vertices']:>6} process {r['process_s']:7.2f} s ({r['process_cpu_s']:6.2f} CPU s) "
             f"albedo {e['albedo']:.4f} rho_s {e['rho_s']:.4f} m {e['m']:.4f} normal {e['normal_deg']:.2f} deg  "
             f"lobe {e['lobe_ts']:.3f}")
         rows.append(r)
-    t_ = [r["time_s"] for r in rows]
+    t_ = [r["cost_s"] for r in rows]          # CPU, not wall: the shared machine's load moves the wall time
     front = pareto_front(t_, [r["parameter_error"] for r in rows])
     front_all = pareto_front(t_, [[r["errors"][k] for k in ("albedo", "rho_s", "m", "normal_deg")] for r in rows])
     for r, f, fa in zip(rows, front, front_all):
@@ -119,7 +124,11 @@ def run_fiber(scale: str, folder: Path, say) -> dict:
         runs = measure_plans(site, subject, folder)
         runs["sparse_fast"] = measure_plans(site, subject, folder, plans=("sparse",),
                                             budget_s=fast_budget)["sparse"]
-        row = {"site": site, "subject": subject, "truth_sigma_tr": runs["full"]["truth_sigma_tr"].tolist()}
+        full_rel_std = runs["full"]["sigma_tr_std"]["pbd"] / runs["full"]["sigma_tr"]["pbd"]
+        row = {"site": site, "subject": subject, "truth_sigma_tr": runs["full"]["truth_sigma_tr"].tolist(),
+               # a channel whose full-ladder PBD fit has a standard error over DETERMINED_REL_STD is not
+               # measured by the full ladder either: a change against it says nothing about a plan
+               "determined": (full_rel_std < DETERMINED_REL_STD).tolist(), "full_rel_std_pbd": full_rel_std.tolist()}
         for plan, r in runs.items():
             row[plan] = {"sequence_s": r["sequence_s"], "brackets": r["brackets"],
                          "exposures_s": r["exposures_s"], "fit_s": r["fit_s"],
@@ -134,7 +143,9 @@ def run_fiber(scale: str, folder: Path, say) -> dict:
         sites.append(row)
     plans = {}
     for p in ("full", "adaptive", "sparse", "sparse_fast", "full_repeat"):
+        det = [np.abs(np.asarray(s[p]["change_vs_full"]["pbd"]))[np.asarray(s["determined"])] for s in sites]
         plans[p] = {"sequence_s_mean": float(np.mean([s[p]["sequence_s"] for s in sites])),
+                    "max_abs_change_pbd_determined": float(np.max(np.concatenate(det))),
                     "sequence_s_max": float(np.max([s[p]["sequence_s"] for s in sites])),
                     "brackets_mean": float(np.mean([s[p]["brackets"] for s in sites])),
                     "max_abs_change_pbd": float(np.max([np.abs(s[p]["change_vs_full"]["pbd"]) for s in sites])),
@@ -144,7 +155,9 @@ def run_fiber(scale: str, folder: Path, say) -> dict:
                   "median_abs_error_vs_truth": float(np.median([np.abs(s["full"]["error_vs_truth"][m])
                                                                 for s in sites]))}
               for m in ("dipole", "pbd")}
-    return {"sites": sites, "plans": plans, "profile_models": models, "fast_budget_s": fast_budget}
+    return {"sites": sites, "plans": plans, "profile_models": models, "fast_budget_s": fast_budget,
+            "undetermined_channels": [f"{s['site']} {s['subject']} {'rgb'[c]}" for s in sites
+                                      for c in range(3) if not s["determined"][c]]}
 
 
 def preset_totals(rows: list[dict], fiber: dict | None) -> dict:
@@ -159,7 +172,8 @@ def preset_totals(rows: list[dict], fiber: dict | None) -> dict:
         out[name] = {"capture_s": r["capture_s"], "fiber_s": fiber_s, "process_s": r["process_s"] + fit_s,
                      "end_to_end_s": r["capture_s"] + fiber_s + r["process_s"] + fit_s,
                      "parameter_error": r["parameter_error"], "errors": r["errors"],
-                     "fiber_max_abs_change_pbd": fiber["plans"][plan]["max_abs_change_pbd"] if fiber else None}
+                     "fiber_max_abs_change_pbd": (fiber["plans"][plan]["max_abs_change_pbd_determined"]
+                                                  if fiber else None)}
     out["accurate_over_fast"] = out["accurate"]["end_to_end_s"] / out["fast"]["end_to_end_s"]
     return out
 
@@ -176,20 +190,37 @@ def markdown(rows: list[dict], fiber: dict | None, totals: dict) -> str:
                      f"{e['m']:.4f} | {e['normal_deg']:.2f} | {e['lobe_ts']:.3f} | {bp} | {r['parameter_error']:.4f} | "
                      f"{'**yes**' if r['on_front'] else ''} | {'yes' if r['on_front_all_errors'] else ''} |")
     if fiber:
-        lines += ["", "| fiber plan | brackets (mean) | sequence s (mean / max) | max abs d sigma_tr PBD | "
-                  "max abs d sigma_tr dipole |", "|---|---|---|---|---|"]
+        lines += ["", "| site | subject | true sigma_tr r/g/b | full fit rel. std PBD | plan | brackets | "
+                  "sequence s | d sigma_tr PBD r/g/b vs full | d sigma_tr dipole r/g/b |",
+                  "|---|---|---|---|---|---|---|---|---|"]
+        for st in fiber["sites"]:
+            for p in ("adaptive", "sparse", "sparse_fast", "full_repeat"):
+                v = st[p]
+
+                def pct(xs, fmt="+.2f"):
+                    return "/".join(f"{100 * x:{fmt}}%" for x in xs)
+
+                lines.append(f"| {st['site']} | {st['subject']} | {'/'.join(f'{x:.2f}' for x in st['truth_sigma_tr'])}"
+                             f" | {pct(st['full_rel_std_pbd'], '.1f')} | {p} | {v['brackets']} | "
+                             f"{v['sequence_s']:.1f} | {pct(v['change_vs_full']['pbd'])} | "
+                             f"{pct(v['change_vs_full']['dipole'])} |")
+        lines += ["", "| fiber plan | brackets (mean) | sequence s (mean / max) | max abs d sigma_tr PBD, determined "
+                  "channels | same, all channels | max abs d sigma_tr dipole |", "|---|---|---|---|---|---|"]
         for p, v in fiber["plans"].items():
             label = {"sparse_fast": f"sparse, {fiber['fast_budget_s']:g} s budget",
                      "full_repeat": "full, other camera noise"}.get(p, p)
             lines.append(f"| {label} | {v['brackets_mean']:.1f} | {v['sequence_s_mean']:.1f} / "
-                         f"{v['sequence_s_max']:.1f} | {100 * v['max_abs_change_pbd']:.2f}% | "
+                         f"{v['sequence_s_max']:.1f} | {100 * v['max_abs_change_pbd_determined']:.2f}% | "
+                         f"{100 * v['max_abs_change_pbd']:.2f}% | "
                          f"{100 * v['max_abs_change_dipole']:.2f}% |")
+        lines.append(f"\nnot determined by the full ladder (PBD fit rel. std >= {100 * DETERMINED_REL_STD:.0f}%): "
+                     + (", ".join(fiber["undetermined_channels"]) or "none"))
         lines += ["", "| profile model | fit s (median) | median abs sigma_tr error vs Monte Carlo truth |",
                   "|---|---|---|"]
         for m, v in fiber["profile_models"].items():
             lines.append(f"| {m} | {v['fit_s_median']:.2f} | {100 * v['median_abs_error_vs_truth']:.2f}% |")
     lines += ["", "| preset | capture s | fiber s (3 sites) | process s | end to end s | param error | "
-              "max abs d sigma_tr PBD |", "|---|---|---|---|---|---|---|"]
+              "max abs d sigma_tr PBD (determined) |", "|---|---|---|---|---|---|---|"]
     for name in ("fast", "default", "accurate"):
         v = totals[name]
         d = "-" if v["fiber_max_abs_change_pbd"] is None else f"{100 * v['fiber_max_abs_change_pbd']:.2f}%"
@@ -224,9 +255,9 @@ def run(args) -> dict:
         (args.out / "tradeoff.json").write_text(json.dumps(result, indent=1))
         (args.out / "tradeoff.md").write_text(table)
         (args.out / "tradeoff.svg").write_text(front_svg(
-            [r["name"] for r in rows], [r["time_s"] for r in rows], [r["parameter_error"] for r in rows],
+            [r["name"] for r in rows], [r["cost_s"] for r in rows], [r["parameter_error"] for r in rows],
             [r["on_front"] for r in rows], "Trade study: time against parameter error (front in red)",
-            "capture + processing time, s (log)", "mean median rel. error of albedo, rho_s, m (log)"))
+            "capture s (12 Hz) + processing CPU s (log)", "mean median rel. error of albedo, rho_s, m (log)"))
         say(f"wrote {args.out}/tradeoff.json, tradeoff.md, tradeoff.svg")
     say(f"total {result['wall_s']:.0f} s")
     return result
