@@ -5,13 +5,15 @@ Table 1, heads of seeds 0 and 1) are measured with the full ladder, with
 :class:`fiber_sensor.bracket_plan.DynamicRangePlan`, and with the full
 ladder again under other camera noise.
 
-Tolerance: 1 % is the requirement of issue 15.  It is meaningful against
-the noise: the full ladder repeated under other camera noise moves PBD
-sigma_tr by 0.0-0.2 % on these sites (docs/accuracy-speed.md), so the
-camera alone cannot spend the 1 %; a plan that lost the profile's shape
-(far fibers black, near fibers saturated) moves it by more.  The test
-also asserts the repeat stays inside 1 %: if the noise floor itself rose
-to 1 % the bound would no longer say anything about the plan.
+Tolerance: 1 % is the requirement of issue 15.  Against the noise: the
+full ladder repeated under other camera noise moves PBD sigma_tr by at most
+0.12 % on these two sites (0.45 % on any of the six of
+docs/accuracy-speed.md), so the 1 % is not spent by the camera alone and
+the test asserts that floor too (if it rose to 1 % the bound would say
+nothing about the plan).  Note what the bound does not show: sigma_tr is
+insensitive to the far fibers (a 2 s budget still stayed within 0.9 % on
+forehead 1), so the test guards the plan's time and its profile, not an
+optimum.
 """
 
 import numpy as np
@@ -33,6 +35,12 @@ def test_sparse_plan_halves_the_time_within_one_percent(tmp_path, site, subject)
     assert np.all(np.isfinite(sparse["sigma_tr"]["pbd"]))
     assert np.all(np.abs(study.change(runs, "full_repeat")) < 0.01)      # the noise floor (docstring)
     assert np.all(np.abs(study.change(runs, "sparse")) < 0.01)
+    # every fiber finite in both profiles agrees within 4.5 of the two profiles' combined standard
+    # deviations: for 2 x 84 (fiber, channel) values a Gaussian exceeds that by chance with p ~ 0.1 %
+    pf, ps = full["profile"], sparse["profile"]
+    both = np.isfinite(pf.rd_mm2) & np.isfinite(ps.rd_mm2)
+    z = (ps.rd_mm2 - pf.rd_mm2)[both] / np.hypot(ps.rd_std_mm2, pf.rd_std_mm2)[both]
+    assert both.sum() >= 0.7 * both.size and np.all(np.abs(z) < 4.5)
 
 
 def test_plan_refuses_a_ladder_it_cannot_use(make_head):
