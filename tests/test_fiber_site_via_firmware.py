@@ -68,3 +68,23 @@ def test_a_leak_mid_bracket_aborts_the_site_with_the_vent_open(tmp_path):
     assert "vent open" in err.value.message
     assert not (ses / "fiber" / "cheek").exists()
     assert (ses / "fiber" / "cheek-aborted-suction.csv").exists()
+
+
+def test_the_fast_preset_measures_a_site_with_the_sparse_plan(tmp_path, capsys):
+    ses = _session(tmp_path)
+    cal = _factory_calibration(tmp_path)
+    rig = ["--sim", "--rig-opt", "n_leds=2", "--rig-opt", "size_px=16",
+           "--rig-opt", f"workdir={json.dumps(str(tmp_path / 'rig'))}"]
+    code = main(["--json", "fiber", "measure", "--site", "forehead", "--session", str(ses),
+                 "--fiber-calibration", str(cal), "--preset", "fast", *rig])
+    assert code == 0
+    fit = json.loads((ses / "fiber" / "forehead" / "fit.json").read_text())
+    # the sparse plan within the fast preset's 10 s budget (skin_model.pipeline.presets): a few
+    # brackets in increasing order, their exposures (plus 50 ms readout each) under 10 s
+    exposures = np.array(fit["exposures_s"])
+    assert 3 <= exposures.size < 23 and np.all(np.diff(exposures) > 0)
+    assert exposures.sum() + 0.05 * exposures.size <= 10.0
+    assert all(v is not None for v in fit["fits"]["pbd"]["sigma_tr_per_mm"])
+    code = main(["fiber", "measure", "--site", "cheek", "--session", str(ses), "--fiber-calibration", str(cal),
+                 "--preset", "fast", "--adaptive", *rig])
+    assert code == 2 and "--preset sets the bracketing" in capsys.readouterr().err
