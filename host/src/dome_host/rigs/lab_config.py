@@ -4,7 +4,9 @@ The file names every part the host talks to: the controller link (serial,
 USB HID or CAN), each dome camera (its backend, how it is found, its trigger:
 the controller's trigger line wired to its input, or a software trigger),
 the gpiod interlock lines, the LED channels and where their geometry comes
-from, and the fiber sensor head with its camera.  The commented template is
+from (the daily calibration's, or a file of surveyed positions on the
+``dome_radius_mm`` sphere, read by :mod:`dome_host.rigs.led_geometry`), and
+the fiber sensor head with its camera.  The commented template is
 in docs/hardware-backends.md.
 
 Strict: a key that is not known is an error naming the key and its table;
@@ -81,6 +83,8 @@ class InterlockLines:
 class LedConfig:
     channels: tuple[int, ...]
     geometry: str                       # "calibration" (lights.json) or a geometry file
+    dome_radius_mm: float | None = None  # a geometry file's LEDs lie on this sphere ...
+    radius_tolerance_mm: float = 10.0    # ... within this
 
 
 @dataclass(frozen=True)
@@ -110,6 +114,17 @@ class LabRigConfig:
     def trigger_latency_us(self) -> int:
         """How much longer than its exposure each step keeps its LED lit."""
         return max((c.trigger_latency_us for c in self.cameras.values()), default=0)
+
+    def led_geometry(self):
+        """The geometry file's checked LED positions (:mod:`dome_host.rigs.led_geometry`), or None
+        when the LED directions come from the daily calibration; UsageError when the file is wrong."""
+        from dome_host.rigs.led_geometry import read_led_geometry
+
+        path = self.geometry_path()
+        if path is None:
+            return None
+        return read_led_geometry(path, self.leds.channels, self.leds.dome_radius_mm,
+                                 self.leds.radius_tolerance_mm)
 
     def geometry_path(self) -> Path | None:
         if self.leds.geometry == "calibration":
@@ -234,7 +249,13 @@ def _leds(t: _Table, n_leds: int) -> LedConfig:
         raise t.error(f"LED channel {bad[0]} is outside 0..{n_leds - 1}")
     if len(set(channels)) != len(channels):
         raise t.error("an LED channel is listed twice")
-    cfg = LedConfig(tuple(channels), geometry=t.get("geometry", str))
+    geometry = t.get("geometry", str)
+    if geometry == "calibration":
+        radius, tolerance = t.get("dome_radius_mm", float, None, lo=1.0, hi=10_000.0), 10.0
+    else:
+        radius = t.get("dome_radius_mm", float, lo=1.0, hi=10_000.0)
+        tolerance = t.get("radius_tolerance_mm", float, 10.0, lo=0.1, hi=radius / 2)
+    cfg = LedConfig(tuple(channels), geometry=geometry, dome_radius_mm=radius, radius_tolerance_mm=tolerance)
     t.done()
     return cfg
 
