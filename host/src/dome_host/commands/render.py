@@ -30,13 +30,19 @@ def register(nouns) -> None:
     parser.add_argument("--brdf", choices=("ts", "bp", "uniform-ts"), default="ts",
                         help="specular lobe: spatially varying Torrance-Sparrow (default), Blinn-Phong, or "
                              "uniform Torrance-Sparrow")
-    parser.add_argument("--samples", type=int, default=32, metavar="N",
-                        help="dipole samples per texel and channel (default 32)")
+    parser.add_argument("--samples", type=int, default=None, metavar="N",
+                        help="dipole samples per texel and channel (default 32, or the preset's)")
+    parser.add_argument("--preset", choices=("default", "fast", "accurate"), default="default",
+                        help="time/accuracy preset (skin_model.pipeline.presets): its render_samples, "
+                             "4 / 32 / 64 (docs/accuracy-speed.md); --samples overrides it")
     parser.add_argument("--out", required=True, help="the .exr to write (compare: a new folder)")
     parser.set_defaults(handler=_render)
 
 
 def _render(args):
+    if args.samples is None:
+        from skin_model.pipeline.presets import preset
+        args.samples = preset(args.preset).render_samples
     if args.samples < 1:
         raise UsageError(f"--samples {args.samples}: must be at least 1", hint="the default is 32")
     if args.target[0] == "compare":

@@ -1,7 +1,7 @@
 """The knobs that trade time for accuracy, their defaults, and the fast and accurate presets.
 
 Defined here once; ``dome process --preset``, ``dome fiber measure
---preset`` and ``dome bench tradeoff`` read them from this module, and
+--preset``, ``dome render --preset`` and ``dome bench tradeoff`` read them from this module, and
 docs/accuracy-speed.md quotes the time and the error each measured.
 
 Knobs (``default`` is what every command does without a preset):
@@ -21,6 +21,7 @@ refine_positions       Nehab position refinement       True         False     Tr
 profile_model          subsurface profile fit          pbd          pbd       pbd
 fiber_bracketing       fiber sensor sequence           full         sparse    full
 fiber_budget_s         sparse plan's time budget, s    40           10        40
+render_samples         dipole samples of dome render   32           4         64
 =====================  ==============================  ===========  ========  ===========
 
 ``leds``, ``exposures_us`` and ``hdr_weights`` are the capture's and the HDR
@@ -60,6 +61,7 @@ class Preset:
     profile_model: str = "pbd"
     fiber_bracketing: str = "full"
     fiber_budget_s: float = 40.0
+    render_samples: int = 32
 
     def __post_init__(self):
         checks = [(self.leds in (150, 75, 38), f"leds must be 150, 75 or 38 (every 1st, 2nd or 4th LED), "
@@ -73,7 +75,8 @@ class Preset:
                   (self.profile_model in PROFILE_MODELS, f"profile_model must be one of {PROFILE_MODELS}"),
                   (self.fiber_bracketing in FIBER_BRACKETING,
                    f"fiber_bracketing must be one of {FIBER_BRACKETING}"),
-                  (self.fiber_budget_s > 0, f"fiber_budget_s must be positive, got {self.fiber_budget_s}")]
+                  (self.fiber_budget_s > 0, f"fiber_budget_s must be positive, got {self.fiber_budget_s}"),
+                  (self.render_samples >= 1, f"render_samples must be at least 1, got {self.render_samples}")]
         for ok, message in checks:
             if not ok:
                 raise ValueError(message)
@@ -86,8 +89,8 @@ DEFAULT = Preset()
 PRESETS = {
     "default": DEFAULT,
     "fast": replace(DEFAULT, leds=38, exposures_us=(24000,), brdf_grid=4, blinn_phong=False,
-                    refine_positions=False, fiber_bracketing="sparse", fiber_budget_s=10.0),
-    "accurate": replace(DEFAULT, albedo_refine=2),
+                    refine_positions=False, fiber_bracketing="sparse", fiber_budget_s=10.0, render_samples=4),
+    "accurate": replace(DEFAULT, albedo_refine=2, render_samples=64),
 }
 
 

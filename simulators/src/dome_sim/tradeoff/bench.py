@@ -56,7 +56,8 @@ def add_arguments(parser) -> None:
                         help="tiny meshes and two fiber sites (about a minute): a smoke run, not the figures")
     parser.add_argument("--out", type=Path, default=None,
                         help="folder for tradeoff.json, tradeoff.svg and tradeoff.md")
-    parser.add_argument("--skip-fiber", action="store_true", help="leave the fiber sensor rows out")
+    parser.add_argument("--parts", default="processing,fiber,render",
+                        help="comma-separated parts to run: processing, fiber, render (default all three)")
 
 
 def settings_list() -> list[tuple[str, object, str]]:
@@ -160,6 +161,24 @@ def run_fiber(scale: str, folder: Path, say) -> dict:
                                       for c in range(3) if not s["determined"][c]]}
 
 
+def run_render(say) -> dict:
+    """``dome bench render`` with its defaults (1024^2, 1/4/16/32/64/256 samples) and the front of its rows."""
+    import argparse
+
+    from skin_model.bench import render
+
+    parser = argparse.ArgumentParser()
+    render.add_arguments(parser)
+    result = render.run(parser.parse_args([]))
+    rows = [r for r in result["rows"] if r["samples"] != max(x["samples"] for x in result["rows"])]
+    front = pareto_front([r["seconds"] for r in rows], [r["rel_rms_vs_reference"] for r in rows])
+    for r, f in zip(rows, front):
+        r["on_front"] = bool(f)
+    say("  render: " + "; ".join(f"{r['samples']} samples {r['seconds']:.2f} s "
+                                 f"{100 * r['rel_rms_vs_reference']:.2f}%" for r in rows))
+    return {**result, "front_rows": rows}
+
+
 def preset_totals(rows: list[dict], fiber: dict | None) -> dict:
     """End to end per preset: capture + three fiber sites + processing (with the measured fiber figures)."""
     by_name = {r["name"]: r for r in rows}
@@ -178,8 +197,19 @@ def preset_totals(rows: list[dict], fiber: dict | None) -> dict:
     return out
 
 
-def markdown(rows: list[dict], fiber: dict | None, totals: dict) -> str:
-    lines = ["| setting | vertices | median samples | capture s | process s | process CPU s | albedo | rho_s | m | "
+def markdown(rows: list[dict], fiber: dict | None, totals: dict, rendered: dict | None = None) -> str:
+    lines = []
+    if rendered:
+        ref = max(r["samples"] for r in rendered["rows"])
+        lines += [f"| render samples | 1024^2 render s | image error vs {ref} samples | front |", "|---|---|---|---|",
+                  f"| none (no subsurface) | {rendered['no_subsurface_s']:.2f} | - | |"]
+        for r in rendered["front_rows"]:
+            lines.append(f"| {r['samples']} | {r['seconds']:.2f} | {100 * r['rel_rms_vs_reference']:.2f}% | "
+                         f"{'**yes**' if r['on_front'] else ''} |")
+        lines.append("")
+    if not rows:
+        return "\n".join(lines) + "\n"
+    lines += ["| setting | vertices | median samples | capture s | process s | process CPU s | albedo | rho_s | m | "
              "normal deg | lobe TS | lobe BP | param error | front | front (all errors) |",
              "|---|---|---|---|---|---|---|---|---|---|---|---|---|---|---|"]
     for r in rows:
@@ -237,23 +267,32 @@ def run(args) -> dict:
         print(text, file=out, flush=True)
 
     scale = "quick" if args.quick else "full"
+    parts = {p.strip() for p in str(args.parts).split(",") if p.strip()}
+    if not parts or parts - {"processing", "fiber", "render"}:
+        raise ValueError(f"--parts {args.parts}: choose among processing, fiber, render")
     t0 = time.perf_counter()
+    rows, fiber, rendered = [], None, None
     with tempfile.TemporaryDirectory() as tmp:
-        say(f"trade study ({scale}): processing settings on the simulated head, grids {GRID[scale]}")
-        rows = run_processing(scale, Path(tmp), say)
-        fiber = None
-        if not args.skip_fiber:
+        if "processing" in parts:
+            say(f"trade study ({scale}): processing settings on the simulated head, grids {GRID[scale]}")
+            rows = run_processing(scale, Path(tmp), say)
+        if "fiber" in parts:
             say("fiber sensor: full, adaptive, sparse and repeated 23 brackets on simulated sites")
             fiber = run_fiber(scale, Path(tmp), say)
-    totals = preset_totals(rows, fiber)
+    if "render" in parts:
+        say("render: dome bench render's face at its sample counts")
+        rendered = run_render(say)
+    totals = preset_totals(rows, fiber) if rows else {}
     result = {"scale": scale, "grids": GRID[scale], "settings": rows, "fiber": fiber, "presets": totals,
-              "wall_s": time.perf_counter() - t0, "machine": platform.processor() or platform.machine()}
-    table = markdown(rows, fiber, totals)
+              "render": rendered, "wall_s": time.perf_counter() - t0,
+              "machine": platform.processor() or platform.machine()}
+    table = markdown(rows, fiber, totals, rendered)
     say(table)
     if args.out is not None:
         args.out.mkdir(parents=True, exist_ok=True)
         (args.out / "tradeoff.json").write_text(json.dumps(result, indent=1))
         (args.out / "tradeoff.md").write_text(table)
+    if args.out is not None and rows:
         (args.out / "tradeoff.svg").write_text(front_svg(
             [r["name"] for r in rows], [r["cost_s"] for r in rows], [r["parameter_error"] for r in rows],
             [r["on_front"] for r in rows], "Trade study: time against parameter error (front in red)",
