@@ -107,3 +107,20 @@ def test_an_environment_map_lights_the_face_with_one_shadow_map_per_direction(ex
     img, _ = read_exr(tmp_path / "sky_render.exr")
     face = img["A"] > 0
     assert np.all(np.isfinite(img["G"])) and img["G"][face].min() >= 0 and img["G"][face].mean() > 0
+
+
+def test_a_preset_sets_the_samples_and_samples_wins(example, tmp_path):
+    folder, _ = example
+    base = ["render", str(folder / "ex" / "face_model"), "--calibration", str(folder / "ex" / "calibration"),
+            "--camera", "cam00", "--led", "0", "--size", "128"]
+    assert main([*base, "--preset", "fast", "--out", str(tmp_path / "fast.exr")]) == 0
+    assert main([*base, "--samples", "4", "--out", str(tmp_path / "four.exr")]) == 0
+    assert main([*base, "--preset", "fast", "--samples", "32", "--out", str(tmp_path / "over.exr")]) == 0
+    assert main([*base, "--out", str(tmp_path / "default.exr")]) == 0
+    img = {k: read_exr(tmp_path / f"{k}.exr")[0] for k in ("fast", "four", "over", "default")}
+    chans = sorted(img["fast"])
+    # the fast preset's render_samples is 4 (skin_model.pipeline.presets): the same image as --samples 4,
+    # bit for bit; --samples overrides the preset, so "over" is the default's 32-sample image
+    assert all(np.array_equal(img["fast"][c], img["four"][c]) for c in chans)
+    assert all(np.array_equal(img["over"][c], img["default"][c]) for c in chans)
+    assert not all(np.array_equal(img["fast"][c], img["default"][c]) for c in chans)
