@@ -3,9 +3,10 @@
 The 23 brackets at 2/3 stop (``t_k = t0 2^(2k/3)``, ~86 s with readout)
 exist because the fiber profile spans about four decades from the nearest
 to the farthest fiber.  But every frame images all 28 fibers at once, and a
-12-bit frame holds a fiber well exposed over a factor of ~50 of exposure
-(from SNR 20 to 90 % of full scale), so most of the 23 frames repeat what
-their neighbours already measured; and the last two (19.7 s and 31.2 s) are
+12-bit frame measures a fiber well (SNR 20 up to 90 % of full scale) over a
+wide range of exposure (on the simulated sites the plan advances a decade
+per frame), so most of the 23 frames repeat what their neighbours already
+measured; and the last two (19.7 s and 31.2 s) are
 60 % of the time and serve only the dimmest far fibers, which the profile
 fit weights least.
 
