@@ -3,6 +3,7 @@
 * :mod:`.calibration` -- the fiber calibration file (geometry, response);
 * :mod:`.sequence` -- settle, source on, 23 brackets, source off; darks;
 * :mod:`.adaptive` -- stop the brackets once every fiber is well exposed;
+* :mod:`.bracket_plan` -- only the brackets a site's dynamic range needs, within a budget;
 * :mod:`.hdr` -- dark-subtracted, noise-weighted bracket merge;
 * :mod:`.spots` -- find and integrate the 28 fiber spots;
 * :mod:`.profile` -- R(r) in mm^-2 with per-fiber uncertainty;
