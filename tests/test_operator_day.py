@@ -52,7 +52,7 @@ def _package(folder: Path) -> dict:
 def test_the_operator_guides_day_gives_the_demos_face_model(tmp_path, capsys):
     store = tmp_path / "store"
     rig = ["--sim", "--rig-opt", f"n_leds={N_LEDS}"]
-    cal = _dome(capsys, "calibrate", "daily", "--sim", "--store", store, "--rig-option", f"n_leds={N_LEDS}")
+    cal = _dome(capsys, "calibrate", "daily", "--sim", "--store", store, "--rig-opt", f"n_leds={N_LEDS}")
     assert cal["ok"]
     doctor = _dome(capsys, "doctor", "--store", store, *rig)
     assert doctor["go"], [c for c in doctor["checks"] if not c["ok"]]

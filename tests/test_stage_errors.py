@@ -61,7 +61,9 @@ def test_every_stage_against_the_simulator_truth(tmp_path):
     # normals: the sphere's true normal is the radial direction of each vertex
     radial = params["vertices"] / np.linalg.norm(params["vertices"], axis=1, keepdims=True)
     seen = np.isfinite(params["photometric_normals"][:, 0])
-    assert seen.sum() > 3000
+    # the 24 most frontal LEDs of the paper's dome light the sphere's front half only: about
+    # half its vertices get the >= 3 lit samples photometric stereo needs (1277 of 2562 measured)
+    assert seen.sum() > 0.4 * len(seen)
     # each camera has ~24 LEDs; after the highlight cone and trimming ~10 samples remain
     cam_err = angle_deg(params["camera_normals"], radial[:, None])
     assert np.nanmedian(cam_err) < 3.0
