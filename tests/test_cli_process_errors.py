@@ -1,8 +1,8 @@
 """``dome process`` on a damaged session: a sentence and exit 3, the session unchanged, no ``.partial`` left.
 
-A small simulated day (the demo's, at 8 LEDs, 2 cameras, 48 px and a
-coarse sphere, about 3 minutes on the 2-core machine) gives a session that
-processes; each test damages a copy of it the way a failing disk or a
+A small simulated day (the demo's on the paper rig, at 8 LEDs, with the
+sphere in the head's place and the linear sensor, a few minutes on the
+2-core machine) gives a session that processes; each test damages a copy of it the way a failing disk or a
 careless copy would, and runs the command a technician would.
 """
 
@@ -24,7 +24,7 @@ pytestmark = pytest.mark.slow
 def day_session(tmp_path_factory) -> Path:
     from dome_sim.demo.day import DemoSettings, run_day
     out = tmp_path_factory.mktemp("day")
-    run_day(out, DemoSettings(n_leds=8, n_cameras=2, size_px=48, mesh_subdivisions=3))
+    run_day(out, DemoSettings(n_leds=8, scene="sphere", sensor="linear", map_size=256))
     [session] = (out / "store").glob("sub-S0001/ses-*")
     return session
 
