@@ -193,16 +193,15 @@ def main() -> dict:
 
     t, cpu0 = time.perf_counter(), cpu_s()
     k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
-    settings = {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels)}
+    settings = {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels),
+                "blinn_phong": args.specular_normals == "mesh"}     # the specular pass refits Blinn-Phong
     r = map_chunks(store, settings,
                    progress=lambda d, n: say(f"  chunk {d}/{n}") if d % 50 == 0 or d == n else None)
     times["chunk_stages_s"] = time.perf_counter() - t
     times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
     dask_report = None
     if args.dask_workers > 0:
-        dask_report = compare_dask(store, r, {"k_discard": k_discard,
-                                              "uniform_stride": max(1, V // args.uniform_lumitexels)},
-                                   args.dask_workers)
+        dask_report = compare_dask(store, r, settings, args.dask_workers)
         say(f"dask: {args.dask_workers} workers {dask_report['wall_s']:.1f} s against in-process "
             f"{times['chunk_stages_s']:.1f} s; identical arrays: {dask_report['identical']}")
     t = time.perf_counter()

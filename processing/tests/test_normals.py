@@ -126,3 +126,45 @@ def test_micro_normal_is_the_half_vector_of_the_brightest_sample():
     assert hit[0, 0] and np.allclose(micro[0, 0], unit(wi[0, 0] + wo[0, 0]))
     micro, hit = micro_normals(wi, wo, np.array([[0.1, 3.0, 0.2]]), np.array([0, 3]), n, max_deg=5.0)
     assert not hit[0, 0] and np.allclose(micro[0, 0], n[0])       # no highlight: diffuse normal
+
+
+def test_photometric_kernel_equals_the_reference_kernel():
+    """The product kernel (scratch buffers, selection for the median, Ft(wo) once per camera) against the
+    kernel it replaced (tests/reference_photometric.py), on noisy lumitexels with highlights and holes.
+
+    The two do the same arithmetic in the same order, so they agree to rounding (1e-12); the sample counts
+    agree exactly."""
+    import importlib.util
+    from pathlib import Path
+
+    from skin_model.brdf.fresnel import ETA_SKIN
+    from skin_model.pipeline.chunks import ragged_from_dense
+    from skin_model.normals.photometric import photometric_normals_ragged
+
+    spec = importlib.util.spec_from_file_location("reference_photometric",
+                                                  Path(__file__).with_name("reference_photometric.py"))
+    ref = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(ref)
+    rng = np.random.default_rng(5)
+    leds, cams = dome(rng, n_leds=60, n_cams=3)
+    V = 400
+    points = np.c_[rng.uniform(-30, 30, (V, 2)), np.zeros(V)]
+    n_mesh = np.tile([0.0, 0.0, 1.0], (V, 1))
+    n_true = unit(n_mesh + rng.normal(scale=0.15, size=(V, 3)) * [1, 1, 0])
+    wi, wo, fr, cs = lumitexels(points, n_true, n_mesh, leds, cams, noise=0.03, rng=rng)
+    fr[rng.random(fr.shape[:2]) < 0.3] = np.nan                      # holes
+    fr[:5, :75] = np.nan                                             # a camera with almost nothing
+    off, slot, fr_s = ragged_from_dense(fr)
+    rows = np.repeat(np.arange(V), np.diff(off))
+    wi_s, wo_s = wi[rows, slot], wo[rows, slot]
+    camera = np.searchsorted(cs, slot, side="right") - 1
+    grey = fr_s.mean(axis=1)
+    new = photometric_normals_ragged(off, camera, 3, n_mesh, wi_s, wo_s, fr_s)
+    out = [np.full((V, 3, 3), np.nan), np.full((V, 3), np.nan), np.full((V, 3, 3), np.nan),
+           np.full((V, 3), np.nan), np.zeros((V, 3), np.int32)]
+    ref.ps_kernel(off, camera, 3, n_mesh, wi_s, wo_s, grey, ETA_SKIN, 0.1, 0.2, 3, 6,
+                  np.cos(np.radians(30.0)), np.cos(np.radians(80.0)), 3, *out)
+    assert np.isfinite(new.normals[..., 0]).mean() > 0.9
+    for got, want in zip((new.normals, new.albedo, new.view, new.rms), out[:4]):
+        np.testing.assert_allclose(got, want, rtol=1e-12, atol=1e-14)
+    np.testing.assert_array_equal(new.used, out[4])

@@ -87,3 +87,28 @@ def test_pass_on_the_true_normal_recovers_albedo_and_lobe(tmp_path):
     assert fit2 > 0.9
     assert a2 < 0.02 and r2 < 0.03 and m2 < 0.02
     assert a1 > 2 * a2 and r1 > 2 * r2 and m1 > 2 * m2
+
+
+def test_corrected_samples_kernel_is_eq8_on_the_corrected_normal():
+    """The numba pass against the formula written with NumPy: f_r cos(n_mesh, wi) / cos(n_d, wi), kept where
+    cos(n_d, wi) > MIN_COS, per-sample copies of the kept directions and n_d (rounding only: 1e-12)."""
+    from skin_model.pipeline.specular_refit import MIN_COS, corrected_samples
+
+    rng = np.random.default_rng(4)
+    counts = np.array([0, 1, 7, 30, 12])
+    off = np.concatenate([[0], np.cumsum(counts)])
+    S = int(off[-1])
+    n_mesh = unit(rng.normal(size=(5, 3)) + [0, 0, 2])
+    n_d = unit(rng.normal(size=(5, 3)) + [0, 0, 1])
+    wi, wo = unit(rng.normal(size=(S, 3)) + [0, 0, 0.5]), unit(rng.normal(size=(S, 3)))
+    fr = rng.uniform(0.1, 1.0, (S, 3))
+    vid = np.repeat(np.arange(5), counts)
+    cos_m, cos_d = np.sum(n_mesh[vid] * wi, 1), np.sum(n_d[vid] * wi, 1)
+    keep = cos_d > MIN_COS
+    assert 0 < keep.sum() < S                                   # some samples are dropped
+    got_off, fr_d, wi_d, wo_d, n_s = corrected_samples(off, fr, wi, wo, n_mesh, n_d)
+    np.testing.assert_array_equal(np.diff(got_off), np.bincount(vid[keep], minlength=5))
+    np.testing.assert_allclose(fr_d, fr[keep] * (cos_m[keep] / cos_d[keep])[:, None], rtol=1e-12)
+    np.testing.assert_array_equal(wi_d, wi[keep])
+    np.testing.assert_array_equal(wo_d, wo[keep])
+    np.testing.assert_array_equal(n_s, n_d[vid[keep]])

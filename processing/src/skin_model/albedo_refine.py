@@ -39,6 +39,7 @@ from skin_model.brdf.fresnel import ETA_SKIN
 from skin_model.brdf.geometry import local_cosines
 from skin_model.brdf.torrance_sparrow import ts_factors
 from skin_model.ragged import dense_to_ragged
+from skin_model.select import median_inplace
 
 # samples whose modelled specular is below this share of the diffuse part vote on alpha
 MAX_SPECULAR_SHARE = 0.2
@@ -96,7 +97,7 @@ def refine_kernel(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta, out):
             voters += 1
         if voters >= MIN_VOTERS:
             for c in range(C):
-                out[v, c] = np.median(est[c, :voters])
+                out[v, c] = median_inplace(est[c], voters)            # = np.median, no copy
 
 
 def refine_albedo_ragged(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta: float = ETA_SKIN) -> np.ndarray:

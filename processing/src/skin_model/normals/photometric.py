@@ -39,6 +39,7 @@ import numpy as np
 from numba import njit, prange
 
 from skin_model.brdf.fresnel import ETA_SKIN, fresnel_scalar
+from skin_model.select import median_inplace
 
 
 @dataclass
@@ -72,110 +73,93 @@ class PhotometricNormals:
 
 
 @njit(cache=True)
-def _solve3(m, r):
-    """Solve the symmetric 3x3 system ``m g = r`` by Cramer's rule; NaN if near-singular."""
-    c00 = m[1, 1] * m[2, 2] - m[1, 2] * m[2, 1]
-    c01 = m[1, 2] * m[2, 0] - m[1, 0] * m[2, 2]
-    c02 = m[1, 0] * m[2, 1] - m[1, 1] * m[2, 0]
-    det = m[0, 0] * c00 + m[0, 1] * c01 + m[0, 2] * c02
-    tr = m[0, 0] + m[1, 1] + m[2, 2]
-    g = np.full(3, np.nan)
-    if not det > 1e-9 * tr * tr * tr:
-        return g
-    c11 = m[0, 0] * m[2, 2] - m[0, 2] * m[2, 0]
-    c12 = m[0, 1] * m[2, 0] - m[0, 0] * m[2, 1]
-    c22 = m[0, 0] * m[1, 1] - m[0, 1] * m[1, 0]
-    g[0] = (c00 * r[0] + c01 * r[1] + c02 * r[2]) / det
-    g[1] = (c01 * r[0] + c11 * r[1] + c12 * r[2]) / det
-    g[2] = (c02 * r[0] + c12 * r[1] + c22 * r[2]) / det
-    return g
+def _ps_fit(n_mesh, r0, r1, r2, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, min_samples,
+            cos_h_max, cos_max, bb, bx, by, bz, lobe, kx, ky, kz, kb, w, res, tmp):
+    """One vertex and camera: robust Lambertian fit with Ft and the cones taken at ``(r0, r1, r2)``.
 
-
-@njit(cache=True)
-def _dot(a, b):
-    return a[0] * b[0] + a[1] * b[1] + a[2] * b[2]
-
-
-@njit(cache=True)
-def _ps_one(n_mesh, nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, min_samples,
-            cos_h_max, cos_max, res_out):
-    """One vertex and camera: robust Lambertian fit with Ft and the cones taken at ``nref``.
-
-    Returns ``g`` (3,) (NaN if declined); ``res_out`` gets (rms, used).
+    Visits only samples ``s:e``; the arrays from ``bb`` on are the vertex's
+    scratch buffers (at least ``e - s`` long).  Returns ``(ok, g0, g1, g2,
+    rms, used)``; ``ok`` is False where the camera gives no normal.
     """
-    K = e - s
-    b = np.empty(K)
-    idx = np.empty(K, np.int64)
-    in_lobe = np.zeros(K, np.bool_)
     cnt = 0
     n_out = 0
+    px = py = pz = np.nan
+    co = 0.0
+    ft_o = 0.0
     for k in range(s, e):                                      # scalar arithmetic: no per-sample arrays
         ix, iy, iz = wi[k, 0], wi[k, 1], wi[k, 2]
         if not (np.isfinite(fr[k]) and np.isfinite(ix)):
             continue
         ox, oy, oz = wo[k, 0], wo[k, 1], wo[k, 2]
-        ci = nref[0] * ix + nref[1] * iy + nref[2] * iz
-        co = nref[0] * ox + nref[1] * oy + nref[2] * oz
+        if ox != px or oy != py or oz != pz:                   # one camera's samples share wo: once
+            co = r0 * ox + r1 * oy + r2 * oz
+            ft_o = 1.0 - fresnel_scalar(min(co, 1.0), eta)
+            px, py, pz = ox, oy, oz
+        ci = r0 * ix + r1 * iy + r2 * iz
         if ci <= cos_max or co <= cos_max:                     # grazing: Eq. 14's 80 degree rule
             continue
         hx, hy, hz = ix + ox, iy + oy, iz + oz
-        lobe = (nref[0] * hx + nref[1] * hy + nref[2] * hz) / np.sqrt(hx * hx + hy * hy + hz * hz) > cos_h_max
-        ft = (1.0 - fresnel_scalar(min(ci, 1.0), eta)) * (1.0 - fresnel_scalar(min(co, 1.0), eta))
-        b[cnt] = fr[k] * (n_mesh[0] * ix + n_mesh[1] * iy + n_mesh[2] * iz) / ft   # Eq. 8 over the mesh cosine
-        idx[cnt] = k
-        in_lobe[cnt] = lobe
-        n_out += 0 if lobe else 1
+        in_lobe = (r0 * hx + r1 * hy + r2 * hz) / np.sqrt(hx * hx + hy * hy + hz * hz) > cos_h_max
+        ft = (1.0 - fresnel_scalar(min(ci, 1.0), eta)) * ft_o
+        bb[cnt] = fr[k] * (n_mesh[0] * ix + n_mesh[1] * iy + n_mesh[2] * iz) / ft   # Eq. 8 over the mesh cosine
+        bx[cnt], by[cnt], bz[cnt] = ix, iy, iz
+        lobe[cnt] = in_lobe
+        n_out += 0 if in_lobe else 1
         cnt += 1
-    g = np.full(3, np.nan)
-    res_out[0], res_out[1] = np.nan, 0.0
     if n_out >= 2 * min_samples:                               # set the specular lobe aside
         m = 0
         for j in range(cnt):
-            if not in_lobe[j]:
-                b[m], idx[m] = b[j], idx[j]
+            if not lobe[j]:
+                bb[m], bx[m], by[m], bz[m] = bb[j], bx[j], by[j], bz[j]
                 m += 1
         cnt = m
     if cnt < min_samples:
-        return g
-    order = np.argsort(b[:cnt])                                # Barsky 2001: drop shadow / highlight
-    lo, hi = int(trim_low * cnt), cnt - int(trim_high * cnt)
+        return False, np.nan, np.nan, np.nan, np.nan, 0.0
+    lo, hi = int(trim_low * cnt), cnt - int(trim_high * cnt)   # Barsky 2001: drop shadow / highlight
     if hi - lo < min_samples:
-        return g
-    keep = order[lo:hi]
+        return False, np.nan, np.nan, np.nan, np.nan, 0.0
+    order = np.argsort(bb[:cnt])
     nk = hi - lo
-    w = np.ones(nk)
-    res = np.empty(nk)
-    absres = np.empty(nk)
-    mat = np.zeros((3, 3))
-    r = np.zeros(3)
+    for j in range(nk):                                        # the kept samples, contiguous, by b
+        q = order[lo + j]
+        kb[j], kx[j], ky[j], kz[j] = bb[q], bx[q], by[q], bz[q]
+        w[j] = 1.0
+    g0 = g1 = g2 = np.nan
+    rms, used = np.nan, 0
     for it in range(n_iter + 1):
-        m00 = m01 = m02 = m11 = m12 = m22 = r0 = r1 = r2 = 0.0
+        m00 = m01 = m02 = m11 = m12 = m22 = s0 = s1 = s2 = 0.0
         for j in range(nk):
-            k = idx[keep[j]]
-            x, y, z = wi[k, 0], wi[k, 1], wi[k, 2]
+            x, y, z = kx[j], ky[j], kz[j]
             wj = w[j]
-            wb = wj * b[keep[j]]
-            r0 += wb * x
-            r1 += wb * y
-            r2 += wb * z
+            wb = wj * kb[j]
+            s0 += wb * x
+            s1 += wb * y
+            s2 += wb * z
             m00 += wj * x * x
             m01 += wj * x * y
             m02 += wj * x * z
             m11 += wj * y * y
             m12 += wj * y * z
             m22 += wj * z * z
-        mat[0, 0], mat[0, 1], mat[0, 2] = m00, m01, m02
-        mat[1, 0], mat[1, 1], mat[1, 2] = m01, m11, m12
-        mat[2, 0], mat[2, 1], mat[2, 2] = m02, m12, m22
-        r[0], r[1], r[2] = r0, r1, r2
-        g = _solve3(mat, r)
-        if not np.isfinite(g[0]):
-            return g
+        c00 = m11 * m22 - m12 * m12                            # Cramer's rule on the symmetric 3x3 system
+        c01 = m12 * m02 - m01 * m22
+        c02 = m01 * m12 - m11 * m02
+        det = m00 * c00 + m01 * c01 + m02 * c02
+        tr = m00 + m11 + m22
+        if not det > 1e-9 * tr * tr * tr:
+            return False, np.nan, np.nan, np.nan, np.nan, 0.0
+        c11 = m00 * m22 - m02 * m02
+        c12 = m01 * m02 - m00 * m12
+        c22 = m00 * m11 - m01 * m01
+        g0 = (c00 * s0 + c01 * s1 + c02 * s2) / det
+        g1 = (c01 * s0 + c11 * s1 + c12 * s2) / det
+        g2 = (c02 * s0 + c12 * s1 + c22 * s2) / det
+        if not np.isfinite(g0):
+            return False, np.nan, np.nan, np.nan, np.nan, 0.0
         for j in range(nk):
-            k = idx[keep[j]]
-            res[j] = b[keep[j]] - (g[0] * wi[k, 0] + g[1] * wi[k, 1] + g[2] * wi[k, 2])
-            absres[j] = abs(res[j])
-        scale = 1.4826 * np.median(absres) + 1e-12
+            res[j] = kb[j] - (g0 * kx[j] + g1 * ky[j] + g2 * kz[j])
+            tmp[j] = abs(res[j])
+        scale = 1.4826 * median_inplace(tmp, nk) + 1e-12
         used, ssq, mean_b = 0, 0.0, 0.0
         for j in range(nk):                                    # Tukey biweight, c = 4.685
             u = res[j] / (4.685 * scale)
@@ -183,10 +167,9 @@ def _ps_one(n_mesh, nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter, mi
             if w[j] > 0.01:
                 used += 1
                 ssq += res[j] * res[j]
-                mean_b += b[keep[j]]
-        res_out[0] = np.sqrt(ssq / max(used, 1)) / (mean_b / max(used, 1) + 1e-30)
-        res_out[1] = used
-    return g
+                mean_b += kb[j]
+        rms = np.sqrt(ssq / max(used, 1)) / (mean_b / max(used, 1) + 1e-30)
+    return True, g0, g1, g2, rms, float(used)
 
 
 @njit(parallel=True, cache=True)
@@ -209,9 +192,14 @@ def ps_kernel(offsets, camera, n_cameras, n, wi, wo, fr, eta, trim_low, trim_hig
     """
     V = n.shape[0]
     for v in prange(V):
-        res = np.zeros(2)
         j = offsets[v]
         e_v = offsets[v + 1]
+        K = e_v - j
+        bb, bx, by, bz = np.empty(K), np.empty(K), np.empty(K), np.empty(K)      # scratch, once a vertex
+        kb, kx, ky, kz = np.empty(K), np.empty(K), np.empty(K), np.empty(K)
+        w, res, tmp = np.empty(K), np.empty(K), np.empty(K)
+        lobe = np.empty(K, np.bool_)
+        n_mesh = n[v]
         for c in range(n_cameras):
             s = j
             while j < e_v and camera[j] == c:
@@ -219,19 +207,20 @@ def ps_kernel(offsets, camera, n_cameras, n, wi, wo, fr, eta, trim_low, trim_hig
             e = j
             if e == s:
                 continue
-            out_view[v, c, :] = wo[s, :]
-            nref = n[v].copy()
+            out_view[v, c, 0], out_view[v, c, 1], out_view[v, c, 2] = wo[s, 0], wo[s, 1], wo[s, 2]
+            r0, r1, r2 = n_mesh[0], n_mesh[1], n_mesh[2]
             for outer in range(n_outer):                       # re-take Ft and cones at the estimate
-                g = _ps_one(n[v], nref, wi, wo, fr, s, e, eta, trim_low, trim_high, n_iter,
-                            min_samples, cos_h_max, cos_max, res)
-                norm = np.sqrt(_dot(g, g))
-                if not (np.isfinite(norm) and norm > 0.0):
+                ok, g0, g1, g2, rms, used = _ps_fit(n_mesh, r0, r1, r2, wi, wo, fr, s, e, eta, trim_low,
+                                                    trim_high, n_iter, min_samples, cos_h_max, cos_max,
+                                                    bb, bx, by, bz, lobe, kx, ky, kz, kb, w, res, tmp)
+                norm = np.sqrt(g0 * g0 + g1 * g1 + g2 * g2)
+                if not (ok and np.isfinite(norm) and norm > 0.0):
                     break
-                nref = g / norm
-                out_n[v, c, :] = nref
+                r0, r1, r2 = g0 / norm, g1 / norm, g2 / norm
+                out_n[v, c, 0], out_n[v, c, 1], out_n[v, c, 2] = r0, r1, r2
                 out_a[v, c] = np.pi * norm
-                out_rms[v, c] = res[0]
-                out_used[v, c] = int(res[1])
+                out_rms[v, c] = rms
+                out_used[v, c] = int(used)
 
 
 def camera_starts(slots: list) -> tuple[list, np.ndarray]:

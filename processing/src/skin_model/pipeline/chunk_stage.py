@@ -25,17 +25,21 @@ MIN_SAMPLES = stages.DEFAULTS["min_samples"]
 ALBEDO_DISCARD_FRACTION = stages.DEFAULTS["albedo_discard_fraction"]
 
 
-def chunk_settings(counts: np.ndarray, max_uniform_lumitexels: int) -> dict:
-    """The settings every chunk shares: Eq. 9's ``k_discard`` and the uniform fits' ``uniform_stride``."""
+def chunk_settings(counts: np.ndarray, max_uniform_lumitexels: int, blinn_phong: bool = True) -> dict:
+    """The settings every chunk shares: Eq. 9's ``k_discard``, the uniform fits' ``uniform_stride``, and
+    whether the chunks fit Blinn-Phong (not when the specular pass refits it)."""
     ok = counts >= MIN_SAMPLES
     k_discard = max(1, int(ALBEDO_DISCARD_FRACTION * np.median(counts[ok]))) if ok.any() else 1
-    return {"k_discard": k_discard, "uniform_stride": max(1, math.ceil(len(counts) / max_uniform_lumitexels))}
+    return {"k_discard": k_discard, "uniform_stride": max(1, math.ceil(len(counts) / max_uniform_lumitexels)),
+            "blinn_phong": bool(blinn_phong)}
 
 
-def chunk_stage(store, max_uniform_lumitexels: int, scheduler: str | None, progress=print) -> tuple[dict, dict]:
-    """The merged per-chunk results and the settings they were computed with."""
+def chunk_stage(store, max_uniform_lumitexels: int, scheduler: str | None, progress=print,
+                blinn_phong: bool = True) -> tuple[dict, dict]:
+    """The merged per-chunk results and the settings they were computed with (``blinn_phong``: as
+    :func:`chunk_settings`)."""
     counts = store.samples()
-    settings = chunk_settings(counts, max_uniform_lumitexels)
+    settings = chunk_settings(counts, max_uniform_lumitexels, blinn_phong)
     r = map_chunks(store, settings, scheduler=scheduler)
     progress(f"  albedo: {int(r['usable'].sum())} of {len(counts)} vertices have >= {MIN_SAMPLES} samples; "
              f"{len(store.ranges())} chunks {r['scheduler']}")

@@ -56,8 +56,8 @@ SAMPLE_CHUNK = 1 << 20          # samples per Zarr chunk (12 MB of fr)
 
 
 @njit(parallel=True, cache=True)
-def directions_kernel(offsets, slot, n_leds, vertices, led_mm, centers_mm, wi, wo):
-    """Unit light and view directions of every ragged sample, from the geometry (as Eq. 8 used it).
+def directions_kernel(offsets, slot, n_leds, vertices, led_mm, centers_mm, wi, wo, camera, led):
+    """Unit light and view directions, camera and LED of every ragged sample, from the geometry (as Eq. 8).
 
     Parameters
     ----------
@@ -67,11 +67,13 @@ def directions_kernel(offsets, slot, n_leds, vertices, led_mm, centers_mm, wi, w
     vertices : ndarray of shape (V, 3) mm
     led_mm, centers_mm : ndarray of shape (L, 3), (C, 3) mm
     wi, wo : ndarray of shape (S, 3), written: ``unit(led - x)``, ``unit(camera - x)``
+    camera, led : ndarray of shape (S,) int64, written: ``slot // n_leds``, ``slot % n_leds``
     """
     for v in prange(offsets.shape[0] - 1):
         x0, x1, x2 = vertices[v, 0], vertices[v, 1], vertices[v, 2]
         for j in range(offsets[v], offsets[v + 1]):
             c, l = slot[j] // n_leds, slot[j] % n_leds
+            camera[j], led[j] = c, l
             a0, a1, a2 = led_mm[l, 0] - x0, led_mm[l, 1] - x1, led_mm[l, 2] - x2
             inv = 1.0 / math.sqrt(a0 * a0 + a1 * a1 + a2 * a2)
             wi[j, 0], wi[j, 1], wi[j, 2] = a0 * inv, a1 * inv, a2 * inv
@@ -269,12 +271,14 @@ class LumitexelStore:
         off = np.asarray(self.offsets[start:stop + 1], np.int64)
         a, b = int(off[0]), int(off[-1])
         fr = np.asarray(self.fr[a:b], np.float64)
-        slot = np.asarray(self.group["slot"][a:b], np.int64)
+        slot = np.asarray(self.group["slot"][a:b])
         L = len(self.leds)
         verts = np.asarray(self.group["vertices"][start:stop])
         normals = np.asarray(self.group["normals"][start:stop])
         offsets = off - a
-        wi = np.empty((len(slot), 3))
-        wo = np.empty((len(slot), 3))
-        directions_kernel(offsets, slot, L, np.ascontiguousarray(verts), self._leds_mm, self._centers, wi, wo)
-        return RaggedLumitexels(offsets, fr, wi, wo, slot // L, slot % L, normals, verts)
+        S = len(slot)
+        wi, wo = np.empty((S, 3)), np.empty((S, 3))
+        camera, led = np.empty(S, np.int64), np.empty(S, np.int64)
+        directions_kernel(offsets, slot, L, np.ascontiguousarray(verts), self._leds_mm, self._centers, wi, wo,
+                          camera, led)
+        return RaggedLumitexels(offsets, fr, wi, wo, camera, led, normals, verts)

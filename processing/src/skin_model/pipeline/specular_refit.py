@@ -44,6 +44,7 @@ from pathlib import Path
 
 import numpy as np
 import zarr
+from numba import njit, prange
 
 from skin_model.albedo import diffuse_albedo_ragged
 from skin_model.albedo_refine import refine_albedo_ragged
@@ -73,31 +74,68 @@ def _fields(prefix: str, fit, usable: np.ndarray, V: int) -> dict:
     return out
 
 
-def corrected_samples(offsets, fr, wi, wo, n_mesh_s, n_d_s):
+@njit(parallel=True, cache=True)
+def _kept_counts(offsets, n_d, wi, min_cos, counts):
+    for v in prange(offsets.shape[0] - 1):
+        k = 0
+        for j in range(offsets[v], offsets[v + 1]):
+            if n_d[v, 0] * wi[j, 0] + n_d[v, 1] * wi[j, 1] + n_d[v, 2] * wi[j, 2] > min_cos:
+                k += 1
+        counts[v] = k
+
+
+@njit(parallel=True, cache=True)
+def _corrected_kernel(offsets, new_offsets, n_mesh, n_d, fr, wi, wo, min_cos, fr_d, wi_d, wo_d, n_s):
+    for v in prange(offsets.shape[0] - 1):
+        m = new_offsets[v]
+        for j in range(offsets[v], offsets[v + 1]):
+            cos_d = n_d[v, 0] * wi[j, 0] + n_d[v, 1] * wi[j, 1] + n_d[v, 2] * wi[j, 2]
+            if not cos_d > min_cos:
+                continue
+            ratio = (n_mesh[v, 0] * wi[j, 0] + n_mesh[v, 1] * wi[j, 1] + n_mesh[v, 2] * wi[j, 2]) / cos_d
+            for c in range(fr.shape[1]):
+                fr_d[m, c] = fr[j, c] * ratio          # L / E_0 = f_r cos(n_mesh, wi); / cos(n_d, wi)
+            for a in range(3):
+                wi_d[m, a] = wi[j, a]
+                wo_d[m, a] = wo[j, a]
+                n_s[m, a] = n_d[v, a]
+            m += 1
+
+
+def corrected_samples(offsets, fr, wi, wo, n_mesh, n_d):
     """Eq. 8 again on the corrected normals, in the ragged layout (module docstring, step 1).
+
+    One numba pass counts the kept samples per lumitexel, a second writes
+    them, both parallel over lumitexels.
 
     Parameters
     ----------
     offsets : ndarray of shape (n + 1,) int64
     fr, wi, wo : ndarray of shape (S, 3)
         Eq. 8's samples on the mesh normal and their directions.
-    n_mesh_s, n_d_s : ndarray of shape (S, 3)
-        Each sample's mesh and corrected normal.
+    n_mesh, n_d : ndarray of shape (n, 3)
+        Each lumitexel's mesh and corrected normal.
 
     Returns
     -------
     offsets : ndarray of shape (n + 1,) int64
     fr_d, wi, wo, n_d : ndarray of shape (S', 3)
-        Only the samples at less than ``arccos(MIN_COS)`` to ``n_d``.
+        Only the samples at less than ``arccos(MIN_COS)`` to ``n_d``; ``n_d`` per sample.
     """
-    cos_m = np.einsum("sj,sj->s", n_mesh_s, wi)
-    cos_d = np.einsum("sj,sj->s", n_d_s, wi)
-    keep = cos_d > MIN_COS
-    vid = np.repeat(np.arange(len(offsets) - 1), np.diff(offsets))
+    offsets = np.ascontiguousarray(offsets, np.int64)
+    n_mesh = np.ascontiguousarray(n_mesh, np.float64)
+    n_d = np.ascontiguousarray(n_d, np.float64)
+    fr = np.ascontiguousarray(fr, np.float64)
+    wi = np.ascontiguousarray(wi, np.float64)
+    wo = np.ascontiguousarray(wo, np.float64)
+    counts = np.empty(len(offsets) - 1, np.int64)
+    _kept_counts(offsets, n_d, wi, MIN_COS, counts)
     off = np.zeros(len(offsets), np.int64)
-    np.cumsum(np.bincount(vid[keep], minlength=len(offsets) - 1), out=off[1:])
-    fr_d = fr[keep] * (cos_m[keep] / cos_d[keep])[:, None]      # L / E_0 = f_r cos(n_mesh, wi); / cos(n_d, wi)
-    return off, fr_d, wi[keep], wo[keep], n_d_s[keep]
+    np.cumsum(counts, out=off[1:])
+    S = int(off[-1])
+    fr_d, wi_d, wo_d, n_s = np.empty((S, fr.shape[1])), np.empty((S, 3)), np.empty((S, 3)), np.empty((S, 3))
+    _corrected_kernel(offsets, off, n_mesh, n_d, fr, wi, wo, MIN_COS, fr_d, wi_d, wo_d, n_s)
+    return off, fr_d, wi_d, wo_d, n_s
 
 
 def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict) -> dict:
@@ -128,8 +166,7 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict) ->
     n_d = np.where(np.isfinite(n_d[:, :1]), n_d, lt.normals)
     t_read = time.perf_counter() - t0
     t = time.perf_counter()
-    off, fr_d, wi, wo, n_s = corrected_samples(lt.offsets, lt.fr, lt.wi, lt.wo, lt.sample_normals(),
-                                               lt.sample_normals(n_d))
+    off, fr_d, wi, wo, n_s = corrected_samples(lt.offsets, lt.fr, lt.wi, lt.wo, lt.normals, n_d)
     V = stop - start
     counts = np.diff(off)
     usable = counts >= cfg["min_samples"]

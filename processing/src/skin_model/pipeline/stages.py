@@ -51,6 +51,9 @@ DEFAULTS = {
     "uniform_stride": 1,          # every stride-th vertex enters the uniform fits' sample pool
     "micro_max_deg": 35.0,
     "albedo_refine_iterations": 1,  # 0: Eq. 9 exactly; 1: subtract the fitted lobe once (albedo_refine)
+    # the Blinn-Phong fit of Eq. 14; False when the specular pass on the corrected normals follows
+    # (specular_refit), whose own Blinn-Phong fit replaces this one unread
+    "blinn_phong": True,
 }
 
 
@@ -137,7 +140,7 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     -------
     dict of ndarray
         Per vertex (n = stop - start): ``samples`` (n,), ``usable`` (n,),
-        ``albedo`` (n, 3), ``ts_*`` and ``bp_*`` fit fields (n,),
+        ``albedo`` (n, 3), ``ts_*`` and (unless ``settings["blinn_phong"]`` is False) ``bp_*`` fit fields (n,),
         ``ps_normals``/``ps_view`` (n, C, 3), ``ps_albedo``/``ps_rms`` (n, C),
         ``micro``/``micro_hit`` (n, C, 3)/(n, C); the pooled uniform-fit
         samples ``pool_vertex`` (P,), ``pool_n``/``pool_wi``/``pool_wo`` (P, 3),
@@ -170,8 +173,9 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
                                       usable & (ts.status == FitStatus.FITTED), eta)
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
-    bp = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="blinn_phong", eta=eta)           # Eq. 14
-    out.update(_fit_fields("bp", bp, usable, V))
+    if cfg["blinn_phong"]:
+        bp = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="blinn_phong", eta=eta)       # Eq. 14
+        out.update(_fit_fields("bp", bp, usable, V))
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()
     C = len(store.cameras)
