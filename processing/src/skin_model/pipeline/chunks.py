@@ -237,8 +237,16 @@ class LumitexelStore:
     def write_camera(self, camera_index: int, fr: np.ndarray) -> None:
         """Stage one camera's samples (V, L, 3) for all vertices (NaN = none); see :meth:`finish_cameras`."""
         offsets, led, samples = ragged_from_dense(fr)
+        self.write_camera_ragged(camera_index, offsets, led, samples)
+
+    def write_camera_ragged(self, camera_index: int, offsets: np.ndarray, led: np.ndarray,
+                            fr: np.ndarray) -> None:
+        """Stage one camera's samples already ragged: vertex ``v``'s are ``offsets[v]:offsets[v + 1]``
+        (``offsets`` (V + 1,) over all vertices), LED indices ``led`` (S,) increasing per vertex, ``fr``
+        (S, 3) all finite; see :meth:`finish_cameras`."""
         g = self.group.require_group("staging")
-        for name, arr in (("offsets", offsets), ("led", led.astype(np.int16)), ("fr", samples.astype(np.float32))):
+        for name, arr in (("offsets", np.asarray(offsets, np.int64)), ("led", np.asarray(led).astype(np.int16)),
+                          ("fr", np.asarray(fr).astype(np.float32))):
             a = g.create_array(f"{name}_{camera_index}", shape=arr.shape, dtype=arr.dtype,
                                chunks=(SAMPLE_CHUNK,) + arr.shape[1:], overwrite=True)
             a[:] = arr

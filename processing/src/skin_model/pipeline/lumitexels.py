@@ -27,43 +27,56 @@ MAX_VIEW_DEG = 85.0
 def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                    lights: LightCalibration, mesh: Mesh, normals: np.ndarray, leds: list,
                    cam_names: list, unusable: dict, progress=None, radiance=None):
-    """Yield ``(camera index, fr (V, L, C), wo (V, 3))`` for every camera, one at a time.
+    """Yield ``(camera index, offsets (V + 1,), led (S,), fr (S, 3) float32)`` for every camera, one at a time.
 
-    Each (camera, LED) HDR image is merged once and sampled at every vertex;
-    only one camera's samples are held in memory.
+    Each (camera, LED) HDR image is merged once and sampled only at the
+    vertices the camera sees (projected once per camera) and the LED lights:
+    the per-pair work scales with the samples that exist, not with ``V``.
+    The samples come out vertex-major, LEDs in order within a vertex (the
+    order of :meth:`LumitexelStore.write_camera`'s dense packing).
     """
     verts = mesh.vertices
-    V, L, C = len(verts), len(leds), 3
+    V, L = len(verts), len(leds)
     min_cos = np.cos(np.radians(MAX_VIEW_DEG))
     lit = {l: visible_from(mesh, normals, lights.positions_mm[l]) for l in leds}
     done = 0
     for ci, c in enumerate(cam_names):
         cam = cameras[c]
-        fr = np.full((V, L, C), np.nan, np.float32)
-        to_cam = cam.center_mm - verts
-        wo_c = to_cam / np.linalg.norm(to_cam, axis=1, keepdims=True)
         gain = lights.camera_gain.get(c)
         if gain is None:
             done += L
-            yield ci, fr, wo_c
+            yield ci, np.zeros(V + 1, np.int64), np.zeros(0, np.int64), np.zeros((0, 3), np.float32)
             continue
-        seen = visible_from(mesh, normals, cam.center_mm, min_cos=min_cos)
-        uv, _ = cam.project(verts)
+        seen = np.nonzero(visible_from(mesh, normals, cam.center_mm, min_cos=min_cos))[0]
+        pts, nrm = verts[seen], normals[seen]
+        uv, _ = cam.project(pts)
         black, sat = levels[c]
+        parts_v, parts_l, parts_fr = [], [], []
         for li, l in enumerate(leds):
             frames, exposures_s = session.exposure_stack(c, l)
             # raw counts to linear radiance (skin_model.radiometry) before Eq. 8, when calibrated
             hdr = (merge_hdr(frames, exposures_s, black, sat) if radiance is None
                    else radiance.radiance(c, frames, exposures_s))
             unusable[(c, l)] = float(np.mean(np.isnan(hdr[..., 0])))
-            L_cam = bilinear_sample(hdr, uv) / gain
-            E, _, cos_i = lights.irradiance(l, verts, normals)
-            use = seen & lit[l] & (cos_i > 0) & np.all(np.isfinite(L_cam), axis=1)
-            fr[use, li] = L_cam[use] / E[use]                       # Weyrich 2006, Eq. 8
+            k = np.nonzero(lit[l][seen])[0]                          # seen by the camera and lit
+            L_cam = bilinear_sample(hdr, uv[k]) / gain
+            E, _, cos_i = lights.irradiance(l, pts[k], nrm[k])
+            with np.errstate(divide="ignore", invalid="ignore"):
+                f = (L_cam / E).astype(np.float32)                    # Weyrich 2006, Eq. 8
+            use = (cos_i > 0) & np.all(np.isfinite(f), axis=1)
+            parts_v.append(seen[k[use]])
+            parts_l.append(np.full(int(use.sum()), li, np.int64))
+            parts_fr.append(f[use])
             done += 1
             if progress:
                 progress(done, len(cam_names) * L)
-        yield ci, fr, wo_c
+        vid = np.concatenate(parts_v) if parts_v else np.zeros(0, np.int64)
+        order = np.argsort(vid, kind="stable")                        # vertex-major, LEDs stay in order
+        offsets = np.zeros(V + 1, np.int64)
+        np.cumsum(np.bincount(vid, minlength=V), out=offsets[1:])
+        led_idx = np.concatenate(parts_l)[order] if parts_l else np.zeros(0, np.int64)
+        fr = np.concatenate(parts_fr)[order] if parts_fr else np.zeros((0, 3), np.float32)
+        yield ci, offsets, led_idx, fr
 
 
 def _selection(session: Session, cameras: dict, lights: LightCalibration):
@@ -97,9 +110,9 @@ def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
                                   np.array([lights.positions_mm[l] for l in leds]).reshape(-1, 3),
                                   chunk_vertices=chunk_vertices)
     unusable: dict = {}
-    for ci, fr_c, _ in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                      cam_names, unusable, progress, radiance):
-        store.write_camera(ci, fr_c)
+    for ci, offsets, led_idx, fr_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
+                                                     cam_names, unusable, progress, radiance):
+        store.write_camera_ragged(ci, offsets, led_idx, fr_c)
     store.finish_cameras()
     store.set_hdr_unusable(unusable)
     return store
