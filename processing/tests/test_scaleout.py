@@ -36,8 +36,19 @@ def synthetic_store(path, V=700, n_leds=20, chunk=128, seed=0):
     return store, f
 
 
-def test_store_round_trip_layout(tmp_path):
+@pytest.fixture(params=[None, 1000], ids=["zarr-chunk-1M", "zarr-chunk-1000"])
+def sample_chunk(request, monkeypatch):
+    """The store's samples per Zarr chunk: the default (one chunk here), or small, so that writes fill and
+    flush many chunks and staged reads cross chunk boundaries."""
+    if request.param is not None:
+        monkeypatch.setattr("skin_model.pipeline.chunks.SAMPLE_CHUNK", request.param)
+    return request.param
+
+
+def test_store_round_trip_layout(tmp_path, sample_chunk):
     store, f = synthetic_store(tmp_path / "lt.zarr")
+    if sample_chunk:
+        assert store.fr.nchunks > 10
     assert store.n_vertices == 700 and len(store.ranges()) == 6
     lt = store.read(128, 256)
     dense = f[128:256].reshape(128, 60)
@@ -61,7 +72,7 @@ def test_store_round_trip_layout(tmp_path):
         store.write_block(0, np.repeat(f[:10, ..., None], 3, -1))
 
 
-def test_camera_at_a_time_staging_gives_the_block_layout(tmp_path):
+def test_camera_at_a_time_staging_gives_the_block_layout(tmp_path, sample_chunk):
     """Assembly writes one camera for all vertices; the interleaved store equals the vertex-block one."""
     blocks, f = synthetic_store(tmp_path / "a.zarr", V=300, chunk=64)
     cams = np.asarray(blocks.group["camera_centers"][:])

@@ -29,7 +29,10 @@ Writing.  :meth:`LumitexelStore.write_block` appends whole vertex blocks
 in order (the synthetic bench); lumitexel assembly from frames produces one
 camera at a time for all vertices, so :meth:`~LumitexelStore.write_camera`
 stages each camera's samples and :meth:`~LumitexelStore.finish_cameras`
-interleaves them into the vertex-major layout, chunk by chunk.
+interleaves them into the vertex-major layout, chunk by chunk, reading each
+staged Zarr chunk once.  Appends are queued and written in whole Zarr sample
+chunks (the rest, and the offsets, when the last vertex arrives), so no
+compressed chunk is ever read back and rewritten.
 
 References
 ----------
@@ -133,6 +136,27 @@ def ragged_from_dense(fr: np.ndarray):
     return offsets, slot.astype(np.int64), fr[rows, slot]
 
 
+class _ForwardReader:
+    """Slices ``[a, b)`` of a Zarr array read in increasing order, each stored chunk decompressed once."""
+
+    def __init__(self, array):
+        self.array, self.lo, self.hi = array, 0, 0
+        self.block = np.asarray(array[0:0])
+
+    def take(self, a: int, b: int) -> np.ndarray:
+        if a < self.lo:
+            raise ProcessingError(f"staged samples must be read in order: {a} after {self.lo}")
+        if b > self.hi:
+            step = self.array.chunks[0]
+            hi = min(max(b, (a // step + 1) * step), self.array.shape[0])
+            hi = min(-(-hi // step) * step, self.array.shape[0])       # up to a chunk boundary
+            keep = self.block[a - self.lo:] if a < self.hi else self.block[:0]
+            start = max(a, self.hi)
+            self.block = np.concatenate([keep, np.asarray(self.array[start:hi])])
+            self.lo, self.hi = a, hi
+        return self.block[a - self.lo:b - self.lo]
+
+
 class LumitexelStore:
     """A Zarr group of ragged lumitexels, read in vertex chunks.
 
@@ -153,6 +177,7 @@ class LumitexelStore:
         self.chunk_vertices = int(self.group.attrs["chunk_vertices"])
         self._centers = np.asarray(self.group["camera_centers"][:])
         self._leds_mm = np.asarray(self.group["led_positions"][:])
+        self._pending = None                            # samples queued by _append, not yet in Zarr
 
     @classmethod
     def create(cls, path, vertices: np.ndarray, normals: np.ndarray, cameras: list, leds: list,
@@ -210,17 +235,40 @@ class LumitexelStore:
         self._append(start, np.asarray(offsets, np.int64), np.asarray(slot), np.asarray(fr))
 
     def _append(self, start: int, offsets: np.ndarray, slot: np.ndarray, fr: np.ndarray) -> None:
-        written = int(self.group.attrs["written_vertices"])
-        if start != written:
-            raise ProcessingError(f"vertex blocks must be written in order: expected vertex {written}, got {start}")
+        """Queue vertices ``start:start + n``; whole Zarr sample chunks are written as they fill, and the
+        rest with the offsets once the last vertex has come (so no chunk is ever rewritten)."""
+        if self._pending is None:                       # first append since opening
+            self._written = int(self.group.attrs["written_vertices"])
+            self._offsets_mem = np.asarray(self.offsets[:], np.int64)
+            self._queued = int(self.fr.shape[0])
+            self._pending = []
+        if start != self._written:
+            raise ProcessingError(f"vertex blocks must be written in order: expected vertex {self._written}, "
+                                  f"got {start}")
         n = len(offsets) - 1
+        self._offsets_mem[start + 1:start + n + 1] = self._queued + offsets[1:]
+        self._queued += len(fr)
+        self._pending.append((slot.astype(np.int16), np.asarray(fr, np.float32)))
+        self._written = start + n
+        self._flush(final=self._written == self.n_vertices)
+
+    def _flush(self, final: bool) -> None:
+        pending = sum(len(f) for _, f in self._pending)
+        take = pending if final else pending // SAMPLE_CHUNK * SAMPLE_CHUNK
+        if take == 0 and not final:
+            return
+        slot = np.concatenate([s for s, _ in self._pending]) if self._pending else np.zeros(0, np.int16)
+        fr = np.concatenate([f for _, f in self._pending]) if self._pending else np.zeros((0, 3), np.float32)
         base = int(self.fr.shape[0])
-        self.fr.resize((base + len(fr), 3))
-        self.group["slot"].resize((base + len(fr),))
-        self.fr[base:] = np.asarray(fr, np.float32)
-        self.group["slot"][base:] = slot.astype(np.int16)
-        self.offsets[start + 1:start + n + 1] = base + offsets[1:]
-        self.group.attrs["written_vertices"] = start + n
+        if take:
+            self.fr.resize((base + take, 3))
+            self.group["slot"].resize((base + take,))
+            self.fr[base:] = fr[:take]
+            self.group["slot"][base:] = slot[:take]
+        self._pending = [(slot[take:], fr[take:])] if take < pending else []
+        if final:
+            self.offsets[:] = self._offsets_mem
+            self.group.attrs["written_vertices"] = self._written
 
     def write_block(self, start: int, fr: np.ndarray) -> None:
         """Append vertices ``start:start + n`` from dense samples ``fr`` (n, C, L, 3), NaN = none.
@@ -257,14 +305,16 @@ class LumitexelStore:
         L = len(self.leds)
         staged = [c for c in range(len(self.cameras)) if f"offsets_{c}" in g]
         offs = {c: np.asarray(g[f"offsets_{c}"][:]) for c in staged}
+        led = {c: _ForwardReader(g[f"led_{c}"]) for c in staged}
+        frs = {c: _ForwardReader(g[f"fr_{c}"]) for c in staged}
         for s, e in self.ranges():
             parts_v, parts_slot, parts_fr = [], [], []
             for c in staged:
                 a, b = int(offs[c][s]), int(offs[c][e])
                 counts = np.diff(offs[c][s:e + 1])
                 parts_v.append(np.repeat(np.arange(e - s), counts))
-                parts_slot.append(c * L + np.asarray(g[f"led_{c}"][a:b], np.int64))
-                parts_fr.append(np.asarray(g[f"fr_{c}"][a:b]))
+                parts_slot.append(c * L + led[c].take(a, b).astype(np.int64))
+                parts_fr.append(frs[c].take(a, b))
             vid = np.concatenate(parts_v) if parts_v else np.zeros(0, np.int64)
             order = np.argsort(vid, kind="stable")       # camera-major within a vertex: staged in camera order
             offsets = np.zeros(e - s + 1, np.int64)
