@@ -54,6 +54,9 @@ DEFAULTS = {
     "albedo_refine_iterations": 1,  # 0: Eq. 9 exactly; 1: subtract the fitted lobe once (albedo_refine)
     "brdf_grid": 8,               # coarse-grid nodes of each lobe fit (fit_brdf's n_grid)
     "blinn_phong": True,          # also fit Blinn-Phong per lumitexel (for the per-region model choice)
+    # the first pass's Blinn-Phong fit; off when the specular pass on the corrected normals follows,
+    # whose own Blinn-Phong fit (under "blinn_phong") replaces it unread
+    "first_pass_blinn_phong": True,
 }
 
 
@@ -153,7 +156,7 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     -------
     dict of ndarray
         Per vertex (n = stop - start): ``samples`` (n,), ``usable`` (n,),
-        ``albedo`` (n, 3), ``ts_*`` and ``bp_*`` fit fields (n,),
+        ``albedo`` (n, 3), ``ts_*`` and ``bp_*`` fit fields (n,; ``bp_*`` NaN where Blinn-Phong is not fitted),
         ``ps_normals``/``ps_view`` (n, C, 3), ``ps_albedo``/``ps_rms`` (n, C),
         ``micro``/``micro_hit`` (n, C, 3)/(n, C); the pooled uniform-fit
         samples ``pool_vertex`` (P,), ``pool_n``/``pool_wi``/``pool_wo`` (P, 3),
@@ -187,7 +190,8 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
                                       usable & (ts.status == FitStatus.FITTED), eta)
     out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
-    bp = blinn_phong_fit(off, n_s, lt.wi, lt.wo, fs, cfg)
+    bp = blinn_phong_fit(off, n_s, lt.wi, lt.wo, fs,
+                         {**cfg, "blinn_phong": cfg["blinn_phong"] and cfg["first_pass_blinn_phong"]})
     out.update(_fit_fields("bp", bp, usable, V))
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()
