@@ -35,6 +35,7 @@ CHART_REFLECTANCE = np.array([
     [0.362, 0.366, 0.365], [0.192, 0.193, 0.193], [0.089, 0.090, 0.091], [0.031, 0.032, 0.033],
 ])
 WHITE_PATCH = 18
+EDGE_MARGIN_PX = 2.0      # samples of a patch stay this far inside its edge (demosaic and optics blur)
 MAX_RESIDUAL = 0.03        # rms |M rgb - rho| over the patches, in reflectance units: fail above
 
 
@@ -66,21 +67,35 @@ CHART_POSE: TargetPose = pose("chart", (0.0, 0.0, 20.0))
 
 def patch_means(linear: np.ndarray, cam: PinholeCamera, where: TargetPose = CHART_POSE,
                 spec: ChartSpec = CHART) -> tuple[np.ndarray, np.ndarray]:
-    """Mean linear RGB (24, 3) of each patch's inner half, and whether each patch was seen (24,).
+    """Mean linear RGB (24, 3) of each patch's interior, and whether each patch was seen (24,).
 
     ``linear`` (H, W, 3) is a linear, flat-fielded image; patches are found by
-    projecting their known corners with the calibrated camera.
+    projecting their known corners with the calibrated camera.  The samples
+    cover the patch's inner half, shrunk where the patch is small in the image
+    so that every sample is :data:`EDGE_MARGIN_PX` from the patch's edge: the
+    bilinear demosaic and the optics blend a patch's border pixels with its
+    neighbours' colours, and a camera that sees the chart obliquely has
+    patches only a few pixels across.  A patch whose interior cannot keep
+    that margin is not used.
     """
     centres = spec.patch_centres_target_mm()
-    half = spec.patch_mm / 4
-    offsets = np.array([[dx, dy] for dx in np.linspace(-half, half, 5) for dy in np.linspace(-half, half, 5)])
+    unit = np.array([[dx, dy] for dx in np.linspace(-1, 1, 5) for dy in np.linspace(-1, 1, 5)])
+    corners = np.array([[-1, -1], [1, -1], [1, 1], [-1, 1]]) * (spec.patch_mm / 2)
     means = np.full((len(centres), linear.shape[-1]), np.nan)
     seen = np.zeros(len(centres), bool)
     normal = where.normal
     if normal @ (cam.center_mm - np.asarray(where.centre_mm)) <= 0:
         return means, seen
     for k, c in enumerate(centres):
-        uv, z = cam.project(where.to_world(c + offsets))
+        box, zb = cam.project(where.to_world(c + corners))
+        if np.any(zb <= 0):
+            continue
+        side_px = min(np.linalg.norm(box[1] - box[0]), np.linalg.norm(box[2] - box[1]),
+                      np.linalg.norm(box[3] - box[2]), np.linalg.norm(box[0] - box[3]))
+        half = min(spec.patch_mm / 4, spec.patch_mm / 2 * (1 - 2 * EDGE_MARGIN_PX / max(side_px, 1e-9)))
+        if half < spec.patch_mm / 16:
+            continue                                 # too few pixels for an interior free of the edges
+        uv, z = cam.project(where.to_world(c + unit * half))
         px = np.rint(uv).astype(int)
         inside = (z > 0) & (px[:, 0] >= 0) & (px[:, 1] >= 0) & (px[:, 0] < cam.width) & (px[:, 1] < cam.height)
         if inside.all():
