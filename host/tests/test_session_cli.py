@@ -60,6 +60,20 @@ def test_capture_refuses_a_stale_calibration_and_records_an_override(tmp_path, c
     assert code == 0 and report["ok"] and report["stored"] == 24
 
 
+@pytest.mark.slow
+def test_the_fast_preset_captures_every_fourth_led_at_one_exposure(tmp_path, capsys):
+    """``--preset fast``: the capture knobs of skin_model.pipeline.presets (38 of 150 LEDs, one 24 ms
+    exposure), on a rig of 8 LEDs: LEDs 0 and 4, one exposure, 2 cameras -> 4 frames."""
+    Catalog(tmp_path).add_calibration("cal", dt.datetime.now(dt.timezone.utc).isoformat(), 24.0, "calibration/x")
+    rig = ["--rig", "test_session_cli_rigs:sim_rig", "--rig-opt", "n_leds=8", "--rig-opt", "n_cameras=2",
+           "--rig-opt", "noise=false"]
+    code, doc = dome(capsys, "capture", "run", "--store", tmp_path, "--subject", "S0011", *rig,
+                     "--frame-period-us", 50000, "--preset", "fast")
+    assert code == 0 and doc["status"] == "complete" and doc["frames"] == 4, doc
+    manifest = json.loads((Path(doc["session"]) / "session.json").read_text())
+    assert manifest["plan"]["leds"] == [0, 4] and manifest["plan"]["exposures_us"] == [24000]
+
+
 @pytest.mark.parametrize("flag, value, said", [("--condition", "wet", "condition 'wet'"),
                                                ("--age", "thirty", "--age 'thirty'"),
                                                ("--age", "200", "age 200"),

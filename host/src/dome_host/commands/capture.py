@@ -36,8 +36,11 @@ def register(nouns) -> None:
     add_rig_arguments(run)
     run.add_argument("--subject", required=True, help="the subject's pseudonymous code (e.g. S0042)")
     run.add_argument("--operator", default="", help="who runs the session (initials)")
-    run.add_argument("--exposures-us", type=_ints, default=(4_000, 24_000), metavar="E1,E2",
-                     help="exposures in microseconds (default 4000,24000)")
+    run.add_argument("--exposures-us", type=_ints, default=None, metavar="E1,E2",
+                     help="exposures in microseconds (default 4000,24000, or the preset's)")
+    run.add_argument("--preset", choices=("default", "fast", "accurate"), default=None,
+                     help="the capture knobs of a preset (docs/accuracy-speed.md): its LEDs (every 1st, "
+                          "2nd or 4th of the rig's) and exposures; --leds and --exposures-us still win")
     run.add_argument("--order", choices=("two_pass", "interleaved"), default="two_pass")
     run.add_argument("--frame-period-us", type=int, default=83_334,
                      help="one trigger slot (default 83334: the cameras' 12 fps)")
@@ -106,8 +109,12 @@ def run_job(args, request: CaptureRequest) -> dict:
 def capture_run(args) -> dict:
     validate_pseudonym(args.subject)          # before any rig is opened or light lit
     recorded = from_options(args.condition, args.age, args.gender, args.skin_type)
-    request = CaptureRequest(subject=args.subject, exposures_us=args.exposures_us, order=args.order,
-                             frame_period_us=args.frame_period_us, leds=args.leds,
+    from skin_model.pipeline.presets import DEFAULT, preset        # the knobs, defined once
+    knobs = preset(args.preset) if args.preset else DEFAULT
+    exposures = args.exposures_us or tuple(int(t) for t in knobs.exposures_us)
+    stride = 1 if args.leds else {150: 1, 75: 2, 38: 4}[knobs.leds]     # every 1st, 2nd or 4th LED
+    request = CaptureRequest(subject=args.subject, exposures_us=exposures, order=args.order,
+                             frame_period_us=args.frame_period_us, leds=args.leds, led_stride=stride,
                              operator=args.operator, max_repair_passes=args.max_repair_passes,
                              allow_stale_calibration=args.allow_stale_calibration,
                              subject_at_capture=recorded)

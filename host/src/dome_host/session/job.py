@@ -49,6 +49,7 @@ class CaptureRequest:
     frame_period_us: int = 83_334
     settle_us: int = 2_000
     leds: tuple[int, ...] | None = None
+    led_stride: int = 1                # every led_stride-th of those LEDs (a preset's fewer LEDs)
     operator: str = ""
     allow_stale_calibration: str | None = None
     resume: str | None = None          # a session folder to resume instead of a new session
@@ -188,7 +189,7 @@ class CaptureJob:
         if "override" in calibration:
             self.add_fault(f"capturing on an out-of-date calibration, as overridden: "
                            f"{calibration['override']['reason']}", "run the daily calibration soon")
-        leds = tuple(req.leds or led_channels(handle))
+        leds = tuple(req.leds or led_channels(handle))[::max(1, int(req.led_stride))]
         period_us = self._prepare(handle, leds, req.frame_period_us)
         found = prepare_controller(handle.link)
         self._controller_notes(found)

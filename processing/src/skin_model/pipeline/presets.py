@@ -1,7 +1,8 @@
 """The knobs that trade time for accuracy, their defaults, and the fast and accurate presets.
 
-Defined here once; ``dome process --preset``, ``dome fiber measure
---preset``, ``dome render --preset`` and ``dome bench tradeoff`` read them from this module, and
+Defined here once; ``dome capture run --preset`` (LEDs, exposures), ``dome process --preset``,
+``dome fiber measure --preset``, ``dome render --preset`` and ``dome bench tradeoff`` read them
+from this module, and
 docs/accuracy-speed.md quotes the time and the error each measured.
 
 Knobs (``default`` is what every command does without a preset):
