@@ -181,7 +181,10 @@ class Docs:
         assert proc.returncode in (0, 130) and "internal error" not in err, err
         if proc.returncode == 130:
             return 130, None, err
-        return 0, json.loads(out.strip().splitlines()[-1]), err
+        # a clean stop (uvicorn returned instead of re-raising: it depends on where in its loop the
+        # signal fell) prints a JSON document only under --json, which the docs' line may not give
+        lines = out.strip().splitlines()
+        return 0, (json.loads(lines[-1]) if lines and lines[-1].startswith("{") else None), err
 
 
 def test_every_command_example_of_the_readme_and_the_operator_guide_runs(tmp_path, capsys, monkeypatch):
