@@ -55,6 +55,7 @@ from skin_model.pipeline.chunks import LumitexelStore
 from skin_model.pipeline.face_stage import SPECULAR_NORMALS, specular_pass
 from skin_model.pipeline.process import _normals, select_models, uniform_fit
 from skin_model.pipeline.scaleout import map_chunks
+from skin_model.pipeline.stages import DEFAULTS
 
 COS_80 = float(np.cos(np.radians(80.0)))
 # everything after the lumitexel store is written: what `dome process` costs on a captured face
@@ -147,6 +148,8 @@ def main() -> dict:
                     help="per-axis tilt of the true normals from the mesh's (micro-geometry), degrees")
     ap.add_argument("--specular-normals", choices=SPECULAR_NORMALS, default="diffuse",
                     help="normals of the specular pass after the corrected normals ('mesh': no pass)")
+    ap.add_argument("--photometric-rounds", type=int, default=DEFAULTS["photometric_rounds"],
+                    help="photometric stereo fits per camera (each re-takes Ft and the cones at the last)")
     args = ap.parse_args()
     out = sys.stderr if args.json else sys.stdout
 
@@ -194,7 +197,8 @@ def main() -> dict:
     t, cpu0 = time.perf_counter(), cpu_s()
     k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
     settings = {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels),
-                "first_pass_blinn_phong": args.specular_normals == "mesh"}   # the specular pass refits Blinn-Phong
+                "first_pass_lobes": args.specular_normals == "mesh",   # the specular pass fits the lobes
+                "photometric_rounds": args.photometric_rounds}
     r = map_chunks(store, settings,
                    progress=lambda d, n: say(f"  chunk {d}/{n}") if d % 50 == 0 or d == n else None)
     times["chunk_stages_s"] = time.perf_counter() - t
@@ -231,7 +235,12 @@ def main() -> dict:
     def rel(est, tru, mask):
         return float(np.nanmedian(np.abs(est[mask] / tru[mask] - 1)))
 
-    first_ok = (first["ts_status"] == FitStatus.FITTED) & (first["ts_rho_s"] <= 9.8)
+    first_errors = None                       # the first pass fits lobes only without the specular pass
+    if "ts_status" in first and args.specular_normals != "mesh":
+        first_ok = (first["ts_status"] == FitStatus.FITTED) & (first["ts_rho_s"] <= 9.8)
+        first_errors = {"albedo_median_rel": rel(first["albedo"], truth["albedo"], first["usable"]),
+                        "rho_s_median_rel": rel(first["ts_rho_s"], truth["rho_s"], first_ok),
+                        "m_median_rel": rel(first["ts_shape"], truth["m"], first_ok)}
     ang = np.degrees(np.arccos(np.clip(np.sum(nrm["corrected"] * truth["normals"], 1), -1, 1)))
     result = {
         "vertices": V, "leds": len(leds), "cameras": len(cams),
@@ -249,10 +258,7 @@ def main() -> dict:
             "normal_deg": float(np.nanmedian(ang)),
         },
         "specular_normals": args.specular_normals,
-        "errors_vs_truth_first_pass": {
-            "albedo_median_rel": rel(first["albedo"], truth["albedo"], first["usable"]),
-            "rho_s_median_rel": rel(first["ts_rho_s"], truth["rho_s"], first_ok),
-            "m_median_rel": rel(first["ts_shape"], truth["m"], first_ok)},
+        "errors_vs_truth_first_pass": first_errors,
         "fitted_fraction": float(ok.mean()),
         "uniform_ts": {"rho_s": float(uniform.rho_s), "m": float(uniform.m)},
         "model_choice": {c.region: c.chosen for _, c, _ in choices},

@@ -90,8 +90,8 @@ def test_pass_on_the_true_normal_recovers_albedo_and_lobe(tmp_path):
 
 
 def test_corrected_samples_kernel_is_eq8_on_the_corrected_normal():
-    """The numba pass against the formula written with NumPy: f_r cos(n_mesh, wi) / cos(n_d, wi), kept where
-    cos(n_d, wi) > MIN_COS, per-sample copies of the kept directions and n_d (rounding only: 1e-12)."""
+    """The numba pass against the formula written with NumPy: f_r cos(n_mesh, wi) / cos(n_d, wi) where
+    cos(n_d, wi) > MIN_COS and NaN elsewhere, n_d per sample, the kept counts (rounding only: 1e-12)."""
     from skin_model.pipeline.specular_refit import MIN_COS, corrected_samples
 
     rng = np.random.default_rng(4)
@@ -100,15 +100,32 @@ def test_corrected_samples_kernel_is_eq8_on_the_corrected_normal():
     S = int(off[-1])
     n_mesh = unit(rng.normal(size=(5, 3)) + [0, 0, 2])
     n_d = unit(rng.normal(size=(5, 3)) + [0, 0, 1])
-    wi, wo = unit(rng.normal(size=(S, 3)) + [0, 0, 0.5]), unit(rng.normal(size=(S, 3)))
+    wi = unit(rng.normal(size=(S, 3)) + [0, 0, 0.5])
     fr = rng.uniform(0.1, 1.0, (S, 3))
     vid = np.repeat(np.arange(5), counts)
     cos_m, cos_d = np.sum(n_mesh[vid] * wi, 1), np.sum(n_d[vid] * wi, 1)
     keep = cos_d > MIN_COS
-    assert 0 < keep.sum() < S                                   # some samples are dropped
-    got_off, fr_d, wi_d, wo_d, n_s = corrected_samples(off, fr, wi, wo, n_mesh, n_d)
-    np.testing.assert_array_equal(np.diff(got_off), np.bincount(vid[keep], minlength=5))
-    np.testing.assert_allclose(fr_d, fr[keep] * (cos_m[keep] / cos_d[keep])[:, None], rtol=1e-12)
-    np.testing.assert_array_equal(wi_d, wi[keep])
-    np.testing.assert_array_equal(wo_d, wo[keep])
-    np.testing.assert_array_equal(n_s, n_d[vid[keep]])
+    assert 0 < keep.sum() < S                                   # some samples are set aside
+    fr_d, n_s, kept = corrected_samples(off, fr, wi, n_mesh, n_d)
+    np.testing.assert_array_equal(kept, np.bincount(vid[keep], minlength=5))
+    np.testing.assert_allclose(fr_d[keep], fr[keep] * (cos_m[keep] / cos_d[keep])[:, None], rtol=1e-12)
+    assert np.all(np.isnan(fr_d[~keep]))
+    np.testing.assert_array_equal(n_s, n_d[vid])
+    same = corrected_samples(off, fr.copy(), wi, n_mesh, n_d)[0]
+    inplace = fr.copy()
+    corrected_samples(off, inplace, wi, n_mesh, n_d, out=inplace)  # the pass overwrites its own copy
+    np.testing.assert_array_equal(inplace, same)
+
+
+def test_first_pass_without_lobes_leaves_them_to_the_specular_pass(tmp_path):
+    """With first_pass_lobes off the first pass gives the photometric normals it gives with them on, and
+    no albedo or lobes; the specular pass then supplies albedo, lobes and micro-normals (face_stage)."""
+    store, n_true = tilted_store(tmp_path / "lt.zarr")
+    settings = {"k_discard": 2, "uniform_stride": 1}
+    full = map_chunks(store, settings)
+    lean = map_chunks(store, {**settings, "first_pass_lobes": False})
+    for key in ("samples", "usable", "ps_normals", "ps_view", "ps_albedo", "ps_rms"):
+        np.testing.assert_array_equal(lean[key], full[key], err_msg=key)
+    assert not any(k.startswith(("ts_", "bp_", "micro", "pool_")) or k == "albedo" for k in lean)
+    second = refit_specular(store, tmp_path, n_true, settings)
+    assert second["micro"].shape == full["micro"].shape and second["micro_hit"].any()

@@ -1,10 +1,10 @@
 """Stage 3 of ``dome process``: everything one lumitexel needs alone, mapped over the store's chunks.
 
 Per vertex chunk, in process or on a Dask cluster
-(:mod:`skin_model.pipeline.scaleout`): albedo (Eq. 9), specular residual
-(Eq. 10), Torrance-Sparrow and Blinn-Phong fits (Eq. 14), photometric
-stereo per camera, per-view micro-normals
-(:func:`skin_model.pipeline.stages.vertex_chunk_stage`).  This module sets
+(:mod:`skin_model.pipeline.scaleout`): photometric stereo per camera, and,
+unless the specular pass on the corrected normals follows, albedo (Eq. 9),
+specular residual (Eq. 10), Torrance-Sparrow and Blinn-Phong fits (Eq. 14)
+and per-view micro-normals (:func:`skin_model.pipeline.stages.vertex_chunk_stage`).  This module sets
 the face-wide settings the chunks share.
 """
 
@@ -25,23 +25,23 @@ MIN_SAMPLES = stages.DEFAULTS["min_samples"]
 ALBEDO_DISCARD_FRACTION = stages.DEFAULTS["albedo_discard_fraction"]
 
 
-def chunk_settings(counts: np.ndarray, max_uniform_lumitexels: int, first_pass_blinn_phong: bool = True) -> dict:
+def chunk_settings(counts: np.ndarray, max_uniform_lumitexels: int, first_pass_lobes: bool = True) -> dict:
     """The settings every chunk shares: Eq. 9's ``k_discard``, the uniform fits' ``uniform_stride``, and
-    whether the chunks fit Blinn-Phong (not when the specular pass refits it)."""
+    whether the chunks fit albedo and lobes (not when the specular pass fits them on better normals)."""
     ok = counts >= MIN_SAMPLES
     k_discard = max(1, int(ALBEDO_DISCARD_FRACTION * np.median(counts[ok]))) if ok.any() else 1
     return {"k_discard": k_discard, "uniform_stride": max(1, math.ceil(len(counts) / max_uniform_lumitexels)),
-            "first_pass_blinn_phong": bool(first_pass_blinn_phong)}
+            "first_pass_lobes": bool(first_pass_lobes)}
 
 
 def chunk_stage(store, max_uniform_lumitexels: int, scheduler: str | None, progress=print,
-                extra: dict | None = None, first_pass_blinn_phong: bool = True) -> tuple[dict, dict]:
+                extra: dict | None = None, first_pass_lobes: bool = True) -> tuple[dict, dict]:
     """The merged per-chunk results and the settings they were computed with (``extra``: more
-    :data:`skin_model.pipeline.stages.DEFAULTS` overrides, e.g. a preset's; ``first_pass_blinn_phong``:
+    :data:`skin_model.pipeline.stages.DEFAULTS` overrides, e.g. a preset's; ``first_pass_lobes``:
     as :func:`chunk_settings`)."""
     counts = store.samples()
-    settings = {**(extra or {}), **chunk_settings(counts, max_uniform_lumitexels, first_pass_blinn_phong)}
+    settings = {**(extra or {}), **chunk_settings(counts, max_uniform_lumitexels, first_pass_lobes)}
     r = map_chunks(store, settings, scheduler=scheduler)
-    progress(f"  albedo: {int(r['usable'].sum())} of {len(counts)} vertices have >= {MIN_SAMPLES} samples; "
+    progress(f"  lumitexels: {int(r['usable'].sum())} of {len(counts)} vertices have >= {MIN_SAMPLES} samples; "
              f"{len(store.ranges())} chunks {r['scheduler']}")
     return r, settings

@@ -51,11 +51,22 @@ import math
 import numpy as np
 import zarr
 from numba import njit, prange
+from zarr.codecs import BloscCodec
 
 from skin_model.errors import ProcessingError
 
 LAYOUT = "ragged: fr[offsets[v]:offsets[v+1], rgb], slot = camera * L + led"
 SAMPLE_CHUNK = 1 << 20          # samples per Zarr chunk (12 MB of fr)
+
+
+def sample_codec():
+    """The samples' compressor: Blosc LZ4 over byte-shuffled values.
+
+    Measured on a paper-scale store's first 4 M samples (docs/performance.md):
+    41.8 MB against Zarr's default Zstandard's 44.5 MB, read 2.3x faster (15 against 34 CPU-ns a
+    sample) and written 2.3x faster; every kernel after the read is that much closer to memory speed.
+    """
+    return BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
 
 
 @njit(parallel=True, cache=True)
@@ -193,8 +204,8 @@ class LumitexelStore:
         led_mm = np.asarray(led_positions_mm, np.float64).reshape(L, 3)
         cv = int(max(1, min(chunk_vertices, V)))
         g = zarr.open_group(str(path), mode="w-")
-        g.create_array("fr", shape=(0, 3), chunks=(SAMPLE_CHUNK, 3), dtype="f4")
-        g.create_array("slot", shape=(0,), chunks=(SAMPLE_CHUNK,), dtype="i2")
+        g.create_array("fr", shape=(0, 3), chunks=(SAMPLE_CHUNK, 3), dtype="f4", compressors=sample_codec())
+        g.create_array("slot", shape=(0,), chunks=(SAMPLE_CHUNK,), dtype="i2", compressors=sample_codec())
         off = g.create_array("offsets", shape=(V + 1,), chunks=(max(V + 1, 1),), dtype="i8", fill_value=0)
         off[:] = np.zeros(V + 1, np.int64)
         for name, arr in (("vertices", vertices), ("normals", normals), ("camera_centers", centers),
@@ -296,7 +307,7 @@ class LumitexelStore:
         for name, arr in (("offsets", np.asarray(offsets, np.int64)), ("led", np.asarray(led).astype(np.int16)),
                           ("fr", np.asarray(fr).astype(np.float32))):
             a = g.create_array(f"{name}_{camera_index}", shape=arr.shape, dtype=arr.dtype,
-                               chunks=(SAMPLE_CHUNK,) + arr.shape[1:], overwrite=True)
+                               chunks=(SAMPLE_CHUNK,) + arr.shape[1:], overwrite=True, compressors=sample_codec())
             a[:] = arr
 
     def finish_cameras(self) -> None:

@@ -3,11 +3,11 @@
 In order (Weyrich 2006, Secs. 5.1-5.3):
 
 1. normals: per-camera photometric normals blended (Sec. 5.1), corrected
-   by the mesh's low frequencies (Nehab 2005, Sec. 3), micro-normals per
-   view, refined positions (Nehab 2005, Sec. 4);
+   by the mesh's low frequencies (Nehab 2005, Sec. 3), refined positions
+   (Nehab 2005, Sec. 4);
 2. the specular pass on the corrected normals
-   (:mod:`skin_model.pipeline.specular_refit`): albedo and lobes again, on
-   the normals the first pass could not know;
+   (:mod:`skin_model.pipeline.specular_refit`): albedo, lobes and the
+   per-view micro-normals, on the normals the first pass could not know;
 3. the spatially uniform Torrance-Sparrow fit (Fig. 7d) and the model
    choice per region by BIC (:mod:`skin_model.fit.model_select`);
 4. lumitexels whose fit was declined filled from their neighbours.
@@ -37,7 +37,8 @@ RHO_S_MAX = {"ts": 9.8, "bp": 1.0}
 MODEL_CODES = {"per_vertex_torrance_sparrow": 0, "per_vertex_blinn_phong": 1, "uniform_torrance_sparrow": 2}
 # the specular pass's normals (docs/processing.md measures it): "mesh" skips the pass
 SPECULAR_NORMALS = ("mesh", "diffuse")
-REFIT_KEYS = ("samples", "usable", "albedo", "pool_vertex", "pool_n", "pool_wi", "pool_wo", "pool_fs")
+REFIT_KEYS = ("samples", "usable", "albedo", "micro", "micro_hit", "pool_vertex", "pool_n", "pool_wi", "pool_wo",
+              "pool_fs")
 
 
 def uniform_fit(pool: dict, mask: np.ndarray, model: str = "torrance_sparrow", eta: float = ETA_SKIN):
@@ -79,14 +80,19 @@ def face_normals(mesh, r: dict, refine: bool) -> dict:
     w = ps.blend_weights()                                                 # Weyrich 2006, Sec. 5.1
     diffuse = blend_normals(ps.normals, w, avg)
     corrected = correct_normals(avg, mesh_n, diffuse)                       # Nehab 2005, Sec. 3
-    micro = np.where(r["micro_hit"][..., None], r["micro"], corrected[:, None, :])
-    micro = np.where(np.isfinite(r["micro"][..., :1]), micro, np.nan)
     out = {"avg": avg, "mesh": mesh_n, "blend_weights": w, "photometric": diffuse,
-           "corrected": corrected, "micro": micro, "micro_blended": blend_micro_normals(micro, w),
-           "refined": None}
+           "corrected": corrected, "refined": None}
     if refine:
         out["refined"] = refine_positions(mesh, corrected, mesh_normals=mesh_n)   # Nehab 2005, Sec. 4
     return out
+
+
+def view_micro_normals(r: dict, nrm: dict) -> dict:
+    """``micro`` (V, C, 3): the per-view micro-normals of the pass that fitted the lobes (the corrected
+    normal where a view saw no highlight, NaN where it saw nothing) and ``micro_blended`` (V, 3)."""
+    micro = np.where(r["micro_hit"][..., None], r["micro"], nrm["corrected"][:, None, :])
+    micro = np.where(np.isfinite(r["micro"][..., :1]), micro, np.nan)
+    return {"micro": micro, "micro_blended": blend_micro_normals(micro, nrm["blend_weights"])}
 
 
 def specular_pass(store, folder, r: dict, nrm: dict, settings: dict, normals: str = "diffuse",
@@ -102,7 +108,8 @@ def specular_pass(store, folder, r: dict, nrm: dict, settings: dict, normals: st
     for key in REFIT_KEYS + tuple(k for k in new if k.startswith(("ts_", "bp_"))):
         out[key] = new[key]
     out["timings"] = {k: r["timings"].get(k, 0.0) + new["timings"].get(k, 0.0) for k in r["timings"]}
-    out["first_pass"] = {k: r[k] for k in ("albedo", "ts_rho_s", "ts_shape", "ts_status")}
+    if "ts_status" in r:                                 # the first pass fitted lobes too (first_pass_lobes)
+        out["first_pass"] = {k: r[k] for k in ("albedo", "ts_rho_s", "ts_shape", "ts_status")}
     return out
 
 
@@ -128,6 +135,7 @@ def face_stage(mesh, store, folder, r: dict, settings: dict, labels: np.ndarray,
     timings["normals_s"] = time.perf_counter() - t
     t = time.perf_counter()
     r = specular_pass(store, folder, r, nrm, settings, specular_normals, scheduler)
+    nrm.update(view_micro_normals(r, nrm))
     timings["specular_pass_s"] = time.perf_counter() - t
     t = time.perf_counter()
     uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool))

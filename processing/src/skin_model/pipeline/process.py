@@ -105,7 +105,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     store, timings["lumitexels_s"], warnings = lumitexel_stage(session, calib_folder, mesh, partial,
                                                                chunk_vertices, progress)            # 2
     r, settings = chunk_stage(store, max_uniform_lumitexels, scheduler, progress, stage_settings,
-                              first_pass_blinn_phong=specular_normals == "mesh")                     # 3
+                              first_pass_lobes=specular_normals == "mesh")                     # 3
     for key in ("albedo_s", "brdf_s", "normals_s", "read_s"):
         timings[key] = r["timings"][key]
     timings["chunk_stage_wall_s"] = r["wall_s"]

@@ -53,10 +53,13 @@ DEFAULTS = {
     "micro_max_deg": 35.0,
     "albedo_refine_iterations": 1,  # 0: Eq. 9 exactly; 1: subtract the fitted lobe once (albedo_refine)
     "brdf_grid": 8,               # coarse-grid nodes of each lobe fit (fit_brdf's n_grid)
+    "photometric_rounds": 3,      # photometric stereo fits per camera, each with Ft and cones at the last
+                                  # estimate (photometric_normals's n_outer)
     "blinn_phong": True,          # also fit Blinn-Phong per lumitexel (for the per-region model choice)
-    # the first pass's Blinn-Phong fit; off when the specular pass on the corrected normals follows,
-    # whose own Blinn-Phong fit (under "blinn_phong") replaces it unread
-    "first_pass_blinn_phong": True,
+    # albedo, lobes and micro-normals in this (first) pass; off when the specular pass on the corrected
+    # normals follows (face_stage), which fits all three again on better normals: the first pass then
+    # computes only what that pass needs from it, the photometric normals
+    "first_pass_lobes": True,
 }
 
 
@@ -156,11 +159,11 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     -------
     dict of ndarray
         Per vertex (n = stop - start): ``samples`` (n,), ``usable`` (n,),
-        ``albedo`` (n, 3), ``ts_*`` and ``bp_*`` fit fields (n,; ``bp_*`` NaN where Blinn-Phong is not fitted),
-        ``ps_normals``/``ps_view`` (n, C, 3), ``ps_albedo``/``ps_rms`` (n, C),
-        ``micro``/``micro_hit`` (n, C, 3)/(n, C); the pooled uniform-fit
-        samples ``pool_vertex`` (P,), ``pool_n``/``pool_wi``/``pool_wo`` (P, 3),
-        ``pool_fs`` (P,); and ``timings`` {name: seconds}.
+        ``ps_normals``/``ps_view`` (n, C, 3), ``ps_albedo``/``ps_rms`` (n, C), ``timings`` {name: seconds};
+        with ``first_pass_lobes`` (the default) also :func:`lobe_stage`'s ``albedo`` (n, 3), ``ts_*`` and
+        ``bp_*`` fit fields (n,; ``bp_*`` NaN where Blinn-Phong is not fitted),
+        ``micro``/``micro_hit`` (n, C, 3)/(n, C) and the pooled uniform-fit samples ``pool_vertex`` (P,),
+        ``pool_n``/``pool_wi``/``pool_wo`` (P, 3), ``pool_fs`` (P,).
     """
     cfg = {**DEFAULTS, **(settings or {})}
     eta = cfg["eta"]
@@ -168,46 +171,75 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     store = LumitexelStore(store_path)
     lt = store.read(start, stop)
     t_read = time.perf_counter() - t0
-    V = stop - start
     counts = lt.counts
     usable = counts >= cfg["min_samples"]
-    off, n_s = lt.offsets, lt.sample_normals()
+    t = time.perf_counter()
+    C = len(store.cameras)
+    ps = photometric_normals_ragged(lt.offsets, lt.camera, C, lt.normals, lt.wi, lt.wo, lt.fr, eta=eta,
+                                    n_outer=int(cfg["photometric_rounds"]))
+    out = {"samples": counts.astype(np.int32), "usable": usable, "ps_normals": ps.normals, "ps_view": ps.view,
+           "ps_albedo": ps.albedo, "ps_rms": ps.rms}
+    t_normals = time.perf_counter() - t
+    timings = {"read_s": t_read, "albedo_s": 0.0, "brdf_s": 0.0, "normals_s": t_normals}
+    if cfg["first_pass_lobes"]:
+        lobes = lobe_stage(lt.offsets, counts, lt.sample_normals(), lt.normals, lt.wi, lt.wo, lt.camera, C,
+                           lt.fr, usable, start, cfg)
+        for key, seconds in lobes.pop("timings").items():
+            timings[key] += seconds
+        out.update(lobes)
+    out["timings"] = timings
+    return out
+
+
+def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable, start: int, cfg: dict) -> dict:
+    """Albedo (Eq. 9, refined), the Torrance-Sparrow and Blinn-Phong lobes (Eq. 14), the per-view
+    micro-normals and the uniform fits' pool of one chunk's ragged samples, on the normals ``n_s`` (S, 3)
+    per sample (``n_v`` (n, 3) per lumitexel, the micro-normals' diffuse normal); ``counts`` (n,) are the
+    usable samples per lumitexel (a sample whose ``fr`` is NaN is skipped by every kernel).
+
+    Both passes run it: the first on the mesh normal, the specular pass on the corrected normal and
+    its corrected samples (:mod:`skin_model.pipeline.specular_refit`).
+
+    Returns
+    -------
+    dict
+        ``albedo`` (n, 3), the ``ts_*`` and ``bp_*`` fields (n,), ``micro``/``micro_hit`` (n, C, 3)/(n, C),
+        ``pool_vertex`` (P,), ``pool_n``/``pool_wi``/``pool_wo`` (P, 3), ``pool_fs`` (P,) and ``timings``.
+    """
+    eta = cfg["eta"]
+    V = len(off) - 1
     t = time.perf_counter()
     k_discard = cfg["k_discard"]
     if k_discard is None:
         k_discard = max(1, int(cfg["albedo_discard_fraction"] * np.median(counts[usable]))) if usable.any() else 1
-    albedo = diffuse_albedo_ragged(off, n_s, lt.wi, lt.wo, lt.fr, eta=eta, k_discard=int(k_discard))  # Eq. 9
+    albedo = diffuse_albedo_ragged(off, n_s, wi, wo, fr, eta=eta, k_discard=int(k_discard))        # Eq. 9
     albedo[~usable] = np.nan
     t_albedo = time.perf_counter() - t
     t = time.perf_counter()
-    for it in range(1 + int(cfg["albedo_refine_iterations"])):
-        fs = specular_grey(off, n_s, lt.wi, lt.wo, lt.fr, np.where(usable[:, None], albedo, 0.0), eta)
-        ts = fit_brdf_ragged(off, n_s, lt.wi, lt.wo, fs, model="torrance_sparrow", eta=eta,
-                             n_grid=int(cfg["brdf_grid"]))                                    # Eq. 14
-        if it == int(cfg["albedo_refine_iterations"]):
+    iterations = int(cfg["albedo_refine_iterations"])
+    for it in range(1 + iterations):
+        fs = specular_grey(off, n_s, wi, wo, fr, np.where(usable[:, None], albedo, 0.0), eta)       # Eq. 10
+        ts = fit_brdf_ragged(off, n_s, wi, wo, fs, model="torrance_sparrow", eta=eta,
+                             n_grid=int(cfg["brdf_grid"]))                                          # Eq. 14
+        if it == iterations:
             break
-        albedo = refine_albedo_ragged(off, n_s, lt.wi, lt.wo, lt.fr, albedo, ts.rho_s, ts.shape_param,
+        albedo = refine_albedo_ragged(off, n_s, wi, wo, fr, albedo, ts.rho_s, ts.shape_param,
                                       usable & (ts.status == FitStatus.FITTED), eta)
-    out = {"samples": counts.astype(np.int32), "usable": usable, "albedo": albedo}
+    out = {"albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
-    bp = blinn_phong_fit(off, n_s, lt.wi, lt.wo, fs,
-                         {**cfg, "blinn_phong": cfg["blinn_phong"] and cfg["first_pass_blinn_phong"]})
-    out.update(_fit_fields("bp", bp, usable, V))
+    out.update(_fit_fields("bp", blinn_phong_fit(off, n_s, wi, wo, fs, cfg), usable, V))
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()
-    C = len(store.cameras)
-    ps = photometric_normals_ragged(off, lt.camera, C, lt.normals, lt.wi, lt.wo, lt.fr, eta=eta)
-    micro, hit = micro_normals_ragged(off, lt.camera, C, lt.wi, lt.wo, fs, lt.normals, cfg["micro_max_deg"])
-    out.update({"ps_normals": ps.normals, "ps_view": ps.view, "ps_albedo": ps.albedo, "ps_rms": ps.rms,
-                "micro": micro, "micro_hit": hit})
-    t_normals = time.perf_counter() - t
+    micro, hit = micro_normals_ragged(off, camera, n_cameras, wi, wo, fs, n_v, cfg["micro_max_deg"])
+    out.update({"micro": micro, "micro_hit": hit})
+    t_micro = time.perf_counter() - t
     stride = max(1, int(cfg["uniform_stride"]))
-    pick = usable & ((np.arange(start, stop) % stride) == 0)
-    vid = lt.vertex_of_sample
+    pick = usable & ((np.arange(start, start + V) % stride) == 0)
+    vid = np.repeat(np.arange(V), np.diff(off))
     take = np.nonzero(pick[vid] & np.isfinite(fs))[0]
     out.update({"pool_vertex": (start + vid[take]).astype(np.int64), "pool_n": n_s[take],
-                "pool_wi": lt.wi[take], "pool_wo": lt.wo[take], "pool_fs": fs[take]})
-    out["timings"] = {"read_s": t_read, "albedo_s": t_albedo, "brdf_s": t_brdf, "normals_s": t_normals}
+                "pool_wi": wi[take], "pool_wo": wo[take], "pool_fs": fs[take]})
+    out["timings"] = {"albedo_s": t_albedo, "brdf_s": t_brdf, "normals_s": t_micro}
     return out
 
 

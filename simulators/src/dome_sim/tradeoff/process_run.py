@@ -125,7 +125,8 @@ def run_setting(subject: Subject, reference: Subject, p: Preset, folder: Path, s
     cpu0 = time.process_time()
     t = time.perf_counter()
     counts = store.samples()
-    settings = {**stage_settings(p), **chunk_settings(counts, max_uniform_lumitexels)}
+    settings = {**stage_settings(p),
+                **chunk_settings(counts, max_uniform_lumitexels, first_pass_lobes=p.specular_normals == "mesh")}
     r = map_chunks(store, settings)
     times["chunk_stages_s"] = time.perf_counter() - t
     t = time.perf_counter()
