@@ -2,9 +2,9 @@
 
 The stage of :func:`skin_model.pipeline.stages.vertex_chunk_stage` depends
 only on one chunk of the store, so a face is an embarrassingly parallel
-map.  By default the map runs in this process, one chunk after another
-(Dask's synchronous scheduler: the numba kernels already use every core, and
-one chunk at a time bounds the memory); with ``scheduler="tcp://host:port"``
+map.  By default the map runs in this process, one chunk after another (the
+numba kernels already use every core, and one chunk at a time bounds the
+memory), with the next chunk read while the current one computes; with ``scheduler="tcp://host:port"``
 the chunks are submitted to that ``distributed`` scheduler and its workers
 read the store themselves (the store path must be visible to them: a shared
 file system, or the same machine).  Results come back in chunk order, so
@@ -13,20 +13,26 @@ the two give identical arrays.
 References
 ----------
 .. [Dask] Dask Development Team, "Dask: library for dynamic task
-   scheduling", https://dask.org (``dask.delayed``, ``distributed.Client``).
+   scheduling", https://dask.org (``distributed.Client``).
 """
 
 from __future__ import annotations
 
 import time
 
+from concurrent.futures import ThreadPoolExecutor
+
 from skin_model.errors import ProcessingError
+from skin_model.pipeline.chunks import LumitexelStore
 from skin_model.pipeline.stages import merge_chunk_results, vertex_chunk_stage
 
 
 def map_chunks(store, settings: dict | None = None, scheduler: str | None = None,
                progress=None, function=vertex_chunk_stage, connect_timeout_s: float = 20.0) -> dict:
     """Run ``function(store_path, start, stop, settings)`` on every chunk and merge the results.
+
+    In process the function is also given the chunk's lumitexels, read ahead
+    (``lumitexels=``, a :class:`~skin_model.pipeline.chunks.RaggedLumitexels`).
 
     Parameters
     ----------
@@ -39,7 +45,7 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
     progress : callable, optional
         ``progress(done, total)`` after each chunk.
     function : callable
-        The chunk stage (picklable, module level).
+        The chunk stage (picklable, module level), taking ``lumitexels=None``.
     connect_timeout_s : float, default 20
         How long to try reaching the scheduler.
 
@@ -53,20 +59,44 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
     path = str(store.path)
     t0 = time.perf_counter()
     if scheduler is None:
-        import dask
-
-        results = []
-        for k, (s, e) in enumerate(ranges):
-            task = dask.delayed(function, pure=True)(path, s, e, settings)
-            results.append(task.compute(scheduler="synchronous"))
-            if progress:
-                progress(k + 1, len(ranges))
+        results = _in_process(function, path, ranges, settings, progress)
     else:
         results = _distributed(function, path, ranges, settings, scheduler, progress, connect_timeout_s)
     merged = merge_chunk_results(results)
     merged["wall_s"] = time.perf_counter() - t0
     merged["scheduler"] = scheduler or "in-process"
     return merged
+
+
+def _read(path: str, start: int, stop: int):
+    return LumitexelStore(path).read(start, stop)
+
+
+def _in_process(function, path, ranges, settings, progress) -> list:
+    """The chunks one after another, each chunk's read overlapped with the previous chunk's kernels.
+
+    The read (decompression, the float64 copy, the directions) is mostly
+    single-threaded while the kernels use every core, so a reader thread
+    fetches chunk ``k + 1`` while chunk ``k`` computes; the chunk function gets
+    the lumitexels it would have read (``lumitexels=``), so the results are
+    those of the chunk function alone.  ``read_s`` becomes the time the
+    kernels waited for a read.  Two chunks' samples are in memory at once.
+    """
+    results = []
+    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="chunk-read") as reader:
+        ahead = reader.submit(_read, path, *ranges[0]) if ranges else None
+        for k, (s, e) in enumerate(ranges):
+            t = time.perf_counter()
+            lt = ahead.result()
+            waited = time.perf_counter() - t
+            ahead = reader.submit(_read, path, *ranges[k + 1]) if k + 1 < len(ranges) else None
+            res = function(path, s, e, settings, lumitexels=lt)
+            del lt
+            res["timings"]["read_s"] = waited
+            results.append(res)
+            if progress:
+                progress(k + 1, len(ranges))
+    return results
 
 
 def _distributed(function, path, ranges, settings, address, progress, timeout_s):

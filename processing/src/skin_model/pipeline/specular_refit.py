@@ -122,7 +122,7 @@ def corrected_samples(offsets, fr, wi, n_mesh, n_d, out=None):
     return fr_d, n_s, counts
 
 
-def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict) -> dict:
+def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict, lumitexels=None) -> dict:
     """Albedo, lobes and micro-normals of vertices ``start:stop`` on the pass normals (module docstring,
     steps 1-4).
 
@@ -134,6 +134,9 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict) ->
     settings : dict
         :data:`skin_model.pipeline.stages.DEFAULTS` overrides, plus
         ``normals_path`` (from :func:`write_pass_normals`).
+    lumitexels : RaggedLumitexels, optional
+        The chunk's lumitexels, already read (:func:`skin_model.pipeline.scaleout.map_chunks` reads ahead);
+        their ``fr`` is overwritten with the corrected samples.
 
     Returns
     -------
@@ -144,7 +147,7 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict) ->
     cfg = {**DEFAULTS, **settings}
     t0 = time.perf_counter()
     store = LumitexelStore(store_path)
-    lt = store.read(start, stop)
+    lt = store.read(start, stop) if lumitexels is None else lumitexels
     n_d = np.asarray(zarr.open_group(str(cfg["normals_path"]), mode="r")["diffuse"][start:stop], float)
     n_d = np.ascontiguousarray(np.where(np.isfinite(n_d[:, :1]), n_d, lt.normals))
     t_read = time.perf_counter() - t0

@@ -143,7 +143,8 @@ def _fit_fields(prefix: str, fit, usable: np.ndarray, V: int) -> dict:
     return out
 
 
-def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | None = None) -> dict:
+def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | None = None,
+                       lumitexels=None) -> dict:
     """Run the per-lumitexel stages on vertices ``start:stop`` of a store.
 
     Parameters
@@ -154,6 +155,8 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
         Vertex range (usually one chunk).
     settings : dict, optional
         Overrides of :data:`DEFAULTS`.
+    lumitexels : RaggedLumitexels, optional
+        The chunk's lumitexels, already read (:func:`skin_model.pipeline.scaleout.map_chunks` reads ahead).
 
     Returns
     -------
@@ -169,7 +172,7 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     eta = cfg["eta"]
     t0 = time.perf_counter()
     store = LumitexelStore(store_path)
-    lt = store.read(start, stop)
+    lt = store.read(start, stop) if lumitexels is None else lumitexels
     t_read = time.perf_counter() - t0
     counts = lt.counts
     usable = counts >= cfg["min_samples"]
