@@ -139,9 +139,36 @@ def fit_brdf(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SK
                            min_samples=min_samples, min_explained=min_explained, n_grid=n_grid, xtol=xtol)
 
 
+def lobe_terms(n, wi, wo, model: str = "torrance_sparrow", eta: float = ETA_SKIN,
+               max_angle_deg: float = 80.0) -> tuple:
+    """The geometric terms ``(A, q, cos_i)`` (S,) of Eq. 14 for every ragged sample (``kernels`` module docstring).
+
+    They do not depend on the samples' values, so fits of the same lobe on the same normals
+    (:func:`fit_brdf_ragged`'s ``terms``) share them.
+
+    Parameters
+    ----------
+    n, wi, wo : array_like of shape (S, 3)
+        Normal per sample and the directions.
+    model, eta, max_angle_deg
+        As :func:`fit_brdf`.
+    """
+    if model not in MODELS:
+        raise ValueError(f"model must be one of {sorted(MODELS)}, got {model!r}")
+    if not 0.0 <= max_angle_deg < 90.0:
+        raise ValueError(f"max_angle_deg must be in [0, 90), got {max_angle_deg}")
+    n = np.ascontiguousarray(n, np.float64)
+    S = len(n)
+    a, q, cos_i = np.empty(S), np.empty(S), np.empty(S)
+    kernels.ragged_sample_terms(MODELS[model], n, np.ascontiguousarray(wi, np.float64),
+                                np.ascontiguousarray(wo, np.float64), float(eta),
+                                math.cos(math.radians(max_angle_deg)), a, q, cos_i)
+    return model, float(eta), float(max_angle_deg), a, q, cos_i
+
+
 def fit_brdf_ragged(offsets, n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SKIN, *,
                     max_angle_deg: float = 80.0, bounds=None, min_samples: int = 20,
-                    min_explained: float = 0.05, n_grid: int = 8, xtol: float = 1e-4) -> BrdfFit:
+                    min_explained: float = 0.05, n_grid: int = 8, xtol: float = 1e-4, terms=None) -> BrdfFit:
     """:func:`fit_brdf` on ragged lumitexels (only the samples that exist).
 
     Parameters
@@ -156,6 +183,9 @@ def fit_brdf_ragged(offsets, n, wi, wo, fs, model: str = "torrance_sparrow", eta
         Grey specular samples (Eq. 10); non-finite ones are skipped.
     model, eta, max_angle_deg, bounds, min_samples, min_explained, n_grid, xtol
         As :func:`fit_brdf`.
+    terms : tuple, optional
+        :func:`lobe_terms` of ``n, wi, wo`` for this ``model``, ``eta`` and ``max_angle_deg``, computed once
+        for several fits (``n``, ``wi``, ``wo`` are then not read).
 
     Returns
     -------
@@ -169,21 +199,23 @@ def fit_brdf_ragged(offsets, n, wi, wo, fs, model: str = "torrance_sparrow", eta
     lo, hi = DEFAULT_BOUNDS[model] if bounds is None else bounds
     if not 0.0 < lo < hi:
         raise ValueError(f"bounds must satisfy 0 < low < high, got {(lo, hi)}")
-    if not 0.0 <= max_angle_deg < 90.0:
-        raise ValueError(f"max_angle_deg must be in [0, 90), got {max_angle_deg}")
+    if terms is None:
+        terms = lobe_terms(n, wi, wo, model, eta, max_angle_deg)
+    elif terms[:3] != (model, float(eta), float(max_angle_deg)):
+        raise ValueError(f"terms are for {terms[:3]}, the fit for {(model, float(eta), float(max_angle_deg))}")
+    a, q, cos_i = terms[3:]
     offsets = np.ascontiguousarray(offsets, dtype=np.int64)
+    if len(a) != offsets[-1]:
+        raise ValueError(f"terms have {len(a)} samples, the offsets {offsets[-1]}")
     n_vert = len(offsets) - 1
     rho_s = np.empty(n_vert)
     shape = np.empty(n_vert)
     rms = np.empty(n_vert)
     status = np.empty(n_vert, dtype=np.int8)
     n_used = np.empty(n_vert, dtype=np.int32)
-    kernels.fit_lumitexels(MODELS[model], offsets, np.ascontiguousarray(n, np.float64),
-                           np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
-                           np.ascontiguousarray(fs, np.float64), float(eta),
-                           math.cos(math.radians(max_angle_deg)), math.log(lo), math.log(hi), int(n_grid),
-                           float(xtol), int(max(min_samples, 1)), float(min_explained),
-                           rho_s, shape, rms, status, n_used)
+    kernels.fit_lumitexels(MODELS[model], offsets, a, q, cos_i, np.ascontiguousarray(fs, np.float64),
+                           math.log(lo), math.log(hi), int(n_grid), float(xtol), int(max(min_samples, 1)),
+                           float(min_explained), rho_s, shape, rms, status, n_used)
     return BrdfFit(model, rho_s, shape, rms, status, n_used)
 
 

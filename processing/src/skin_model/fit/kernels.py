@@ -240,7 +240,18 @@ def sample_terms_flat(model, n, wi, wo, k, eta, cos_max):
 
 
 @njit(parallel=True, cache=True)
-def fit_lumitexels(model, offsets, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_grid, xtol,
+def ragged_sample_terms(model, n, wi, wo, eta, cos_max, a, q, cos_i):
+    """:func:`sample_terms_flat` of every ragged sample: ``a``, ``q``, ``cos_i`` of shape (S,), written.
+
+    They depend on the geometry alone, not on ``fs``: a pass that fits the same lobe twice (before and
+    after the albedo refinement) computes them once.
+    """
+    for k in prange(n.shape[0]):
+        a[k], q[k], cos_i[k] = sample_terms_flat(model, n, wi, wo, k, eta, cos_max)
+
+
+@njit(parallel=True, cache=True)
+def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
                    min_samples, min_explained, rho_s, shape, rms, status, n_used):
     """Fit every ragged lumitexel in parallel; writes the five output arrays of shape (V,).
 
@@ -248,11 +259,11 @@ def fit_lumitexels(model, offsets, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_gr
     ----------
     model : int, :data:`MODEL_TS` or :data:`MODEL_BP`
     offsets : ndarray of shape (V + 1,) int64, lumitexel ``i``'s samples ``offsets[i]:offsets[i + 1]``
-    n, wi, wo : ndarray of shape (S, 3) float64
-        Normal *per sample* (a lumitexel's normal repeated, or per-view
-        micro-normals), light and view directions.
+    a, q, cos_i : ndarray of shape (S,) float64
+        Each sample's terms (:func:`ragged_sample_terms`: ``A = 0`` where Eq. 14 gives weight 0), from the
+        normal *per sample* (a lumitexel's normal repeated, or per-view micro-normals) and the directions.
     fs : ndarray of shape (S,) float64, grey specular samples (Eq. 10); non-finite ones are skipped
-    eta, cos_max, x_lo, x_hi, n_grid, xtol, min_samples, min_explained
+    x_lo, x_hi, n_grid, xtol, min_samples, min_explained
         As :func:`skin_model.fit.fit_brdf` (``x`` = log m or log n bounds).
     rho_s, shape, rms : ndarray of shape (V,) float64, written
     status : ndarray of shape (V,) int8, written (:class:`FitStatus`)
@@ -264,7 +275,7 @@ def fit_lumitexels(model, offsets, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_gr
         n_samp = offsets[i + 1] - s0
         u = np.empty(n_samp)
         v = np.empty(n_samp)
-        q = np.empty(n_samp)
+        qq = np.empty(n_samp)
         count = 0
         s_yy = 0.0
         q_min = np.inf
@@ -272,15 +283,15 @@ def fit_lumitexels(model, offsets, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_gr
             f_k = fs[k]
             if not math.isfinite(f_k):
                 continue  # missing sample
-            a_k, q_k, cos_i = sample_terms_flat(model, n, wi, wo, k, eta, cos_max)
+            a_k = a[k]
             if a_k <= 0.0:
                 continue
-            y_k = f_k * cos_i  # Weyrich 2006, Eq. 14: residual on fs cos(theta_i)
+            y_k = f_k * cos_i[k]  # Weyrich 2006, Eq. 14: residual on fs cos(theta_i)
             u[count] = a_k * y_k
             v[count] = a_k * a_k
-            q[count] = q_k
+            qq[count] = q[k]
             s_yy += y_k * y_k
-            q_min = min(q_min, q_k)
+            q_min = min(q_min, q[k])
             count += 1
         n_used[i] = count
         if count < min_samples:
@@ -290,8 +301,8 @@ def fit_lumitexels(model, offsets, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_gr
             status[i] = _TOO_FEW_SAMPLES
             continue
         for k in range(count):
-            q[k] -= q_min
-        x, s_ya, s_aa, at_bound = search(model, u, v, q, count, x_lo, x_hi, n_grid, xtol)
+            qq[k] -= q_min
+        x, s_ya, s_aa, at_bound = search(model, u, v, qq, count, x_lo, x_hi, n_grid, xtol)
         if s_ya <= 0.0 or s_aa <= 0.0 or s_yy <= 0.0:
             rho_s[i] = 0.0
             shape[i] = np.nan

@@ -38,6 +38,7 @@ from skin_model.albedo import diffuse_albedo_ragged, transmittance
 from skin_model.albedo_refine import refine_albedo_ragged
 from skin_model.brdf.fresnel import ETA_SKIN
 from skin_model.fit import FitStatus, fit_brdf_ragged
+from skin_model.fit.brdf_fit import lobe_terms
 from skin_model.fit.result import BrdfFit
 from skin_model.normals.micro import micro_normals_ragged
 from skin_model.normals.photometric import photometric_normals_ragged
@@ -220,10 +221,11 @@ def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable
     t_albedo = time.perf_counter() - t
     t = time.perf_counter()
     iterations = int(cfg["albedo_refine_iterations"])
+    terms = lobe_terms(n_s, wi, wo, "torrance_sparrow", eta)       # the same geometry for every round
     for it in range(1 + iterations):
         fs = specular_grey(off, n_s, wi, wo, fr, np.where(usable[:, None], albedo, 0.0), eta)       # Eq. 10
         ts = fit_brdf_ragged(off, n_s, wi, wo, fs, model="torrance_sparrow", eta=eta,
-                             n_grid=int(cfg["brdf_grid"]))                                          # Eq. 14
+                             n_grid=int(cfg["brdf_grid"]), terms=terms)                             # Eq. 14
         if it == iterations:
             break
         albedo = refine_albedo_ragged(off, n_s, wi, wo, fr, albedo, ts.rho_s, ts.shape_param,
