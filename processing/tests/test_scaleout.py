@@ -124,3 +124,24 @@ def test_unreachable_scheduler_says_what_to_do(tmp_path):
     store, _ = synthetic_store(tmp_path / "lt.zarr", V=50)
     with pytest.raises(ProcessingError, match="cannot reach the Dask scheduler"):
         map_chunks(store, scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0)
+
+
+def test_chunk_merge_fills_face_arrays_in_any_order_and_refuses_a_wrong_chunk():
+    """ChunkMerge gives what concatenating the chunks in vertex order gives, whatever order they arrive in."""
+    import pytest
+
+    from skin_model.pipeline.stages import ChunkMerge
+
+    rng = np.random.default_rng(0)
+    ranges = [(0, 5), (5, 9), (9, 16)]
+    chunks = [{"albedo": rng.random((e - s, 3)), "usable": rng.random(e - s) > 0.5,
+               "pool_fs": rng.random(int(rng.integers(0, 7))), "timings": {"read_s": 1.0}} for s, e in ranges]
+    merge = ChunkMerge(16)
+    for k in (2, 0, 1):
+        merge.add(*ranges[k], chunks[k])
+    got = merge.result()
+    for key in ("albedo", "usable", "pool_fs"):
+        np.testing.assert_array_equal(got[key], np.concatenate([c[key] for c in chunks]), err_msg=key)
+    assert got["usable"].dtype == bool and got["timings"] == {"read_s": 3.0}
+    with pytest.raises(ValueError, match="gave albedo for 4 vertices"):
+        merge.add(0, 5, {"albedo": np.zeros((4, 3))})

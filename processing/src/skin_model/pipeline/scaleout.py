@@ -24,7 +24,7 @@ from concurrent.futures import ThreadPoolExecutor
 
 from skin_model.errors import ProcessingError
 from skin_model.pipeline.chunks import LumitexelStore
-from skin_model.pipeline.stages import merge_chunk_results, vertex_chunk_stage
+from skin_model.pipeline.stages import ChunkMerge, vertex_chunk_stage
 
 
 def map_chunks(store, settings: dict | None = None, scheduler: str | None = None,
@@ -52,17 +52,18 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
     Returns
     -------
     dict
-        :func:`~skin_model.pipeline.stages.merge_chunk_results` of the
-        chunks, with ``wall_s`` and ``scheduler`` added.
+        The chunks' results merged (:class:`~skin_model.pipeline.stages.ChunkMerge`),
+        with ``wall_s`` and ``scheduler`` added.
     """
     ranges = store.ranges()
     path = str(store.path)
     t0 = time.perf_counter()
+    merge = ChunkMerge(store.n_vertices)
     if scheduler is None:
-        results = _in_process(function, path, ranges, settings, progress)
+        _in_process(function, path, ranges, settings, progress, merge)
     else:
-        results = _distributed(function, path, ranges, settings, scheduler, progress, connect_timeout_s)
-    merged = merge_chunk_results(results)
+        _distributed(function, path, ranges, settings, scheduler, progress, connect_timeout_s, merge)
+    merged = merge.result()
     merged["wall_s"] = time.perf_counter() - t0
     merged["scheduler"] = scheduler or "in-process"
     return merged
@@ -72,7 +73,7 @@ def _read(path: str, start: int, stop: int):
     return LumitexelStore(path).read(start, stop)
 
 
-def _in_process(function, path, ranges, settings, progress) -> list:
+def _in_process(function, path, ranges, settings, progress, merge: ChunkMerge) -> None:
     """The chunks one after another, each chunk's read overlapped with the previous chunk's kernels.
 
     The read (decompression, the float64 copy, the directions) is mostly
@@ -82,7 +83,6 @@ def _in_process(function, path, ranges, settings, progress) -> list:
     those of the chunk function alone.  ``read_s`` becomes the time the
     kernels waited for a read.  Two chunks' samples are in memory at once.
     """
-    results = []
     with ThreadPoolExecutor(max_workers=1, thread_name_prefix="chunk-read") as reader:
         ahead = reader.submit(_read, path, *ranges[0]) if ranges else None
         for k, (s, e) in enumerate(ranges):
@@ -93,13 +93,13 @@ def _in_process(function, path, ranges, settings, progress) -> list:
             res = function(path, s, e, settings, lumitexels=lt)
             del lt
             res["timings"]["read_s"] = waited
-            results.append(res)
+            merge.add(s, e, res)
+            del res
             if progress:
                 progress(k + 1, len(ranges))
-    return results
 
 
-def _distributed(function, path, ranges, settings, address, progress, timeout_s):
+def _distributed(function, path, ranges, settings, address, progress, timeout_s, merge: ChunkMerge) -> None:
     from distributed import Client, as_completed
 
     try:
@@ -109,12 +109,13 @@ def _distributed(function, path, ranges, settings, address, progress, timeout_s)
                               f"'dask scheduler' and workers with 'dask worker {address}', or run "
                               f"without --scheduler to process in this process") from exc
     try:
-        futures = [client.submit(function, path, s, e, settings, pure=False) for s, e in ranges]
+        futures = {client.submit(function, path, s, e, settings, pure=False): (s, e) for s, e in ranges}
         done = 0
-        for _ in as_completed(futures):
+        for future in as_completed(list(futures)):
+            merge.add(*futures.pop(future), future.result())
+            future.release()
             done += 1
             if progress:
                 progress(done, len(ranges))
-        return client.gather(futures)
     finally:
         client.close()

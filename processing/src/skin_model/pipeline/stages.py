@@ -248,12 +248,39 @@ def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable
     return out
 
 
-def merge_chunk_results(results: list[dict]) -> dict:
-    """Concatenate the chunk results in vertex order; timings are summed."""
-    merged = {}
-    for key in results[0]:
-        if key == "timings":
-            merged[key] = {k: float(sum(r[key][k] for r in results)) for k in results[0][key]}
-        else:
-            merged[key] = np.concatenate([r[key] for r in results])
-    return merged
+class ChunkMerge:
+    """The chunk results of a face gathered as they come: per-vertex arrays written into face-sized arrays
+    (so the chunks' copies are freed at once, and a merge never holds the face's results twice), the
+    variable-length ``pool_*`` arrays concatenated at the end in vertex order, timings summed.
+
+    Parameters
+    ----------
+    n_vertices : int
+    """
+
+    def __init__(self, n_vertices: int):
+        self.n = int(n_vertices)
+        self.arrays, self.pools, self.timings = {}, {}, {}
+
+    def add(self, start: int, stop: int, result: dict) -> None:
+        """Add the result of the chunk of vertices ``start:stop`` (chunks in any order)."""
+        for key, val in result.items():
+            if key == "timings":
+                for k, sec in val.items():
+                    self.timings[k] = self.timings.get(k, 0.0) + float(sec)
+            elif key.startswith("pool_"):
+                self.pools.setdefault(key, {})[start] = val
+            else:
+                if len(val) != stop - start:
+                    raise ValueError(f"chunk {start}:{stop} gave {key} for {len(val)} vertices")
+                if key not in self.arrays:
+                    self.arrays[key] = np.empty((self.n,) + val.shape[1:], val.dtype)
+                self.arrays[key][start:stop] = val
+
+    def result(self) -> dict:
+        """The merged dict (as the chunk results, for the whole face)."""
+        merged = dict(self.arrays)
+        for key, parts in self.pools.items():
+            merged[key] = np.concatenate([parts[s] for s in sorted(parts)])
+        merged["timings"] = dict(self.timings)
+        return merged
