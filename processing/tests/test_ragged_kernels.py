@@ -168,3 +168,37 @@ def test_photometric_and_micro_kernels_on_ragged_cameras():
     k = 41 + np.argmax(fr[41:81])
     np.testing.assert_allclose(micro[2, 1], unit(wi[k] + wo[k])) if hit[2, 1] else None
     np.testing.assert_allclose(np.linalg.norm(micro[2], axis=-1), 1.0)
+
+
+def test_a_pass_shared_geometry_gives_each_kernel_its_own_result_to_the_bit():
+    """Eq. 9, Eq. 10, the refinement and the lobe terms read the pass's SampleGeometry with the arithmetic
+    they used to do themselves: the same arrays, bit for bit, as computing it inside each call."""
+    from skin_model.albedo_refine import refine_albedo_ragged
+    from skin_model.fit.brdf_fit import lobe_terms
+    from skin_model.pipeline.stages import specular_grey
+    from skin_model.sample_geometry import sample_geometry
+
+    rng = np.random.default_rng(11)
+    counts = rng.integers(0, 60, 40)
+    off = np.concatenate([[0], np.cumsum(counts)])
+    S = int(off[-1])
+    n = np.repeat(unit(rng.normal(size=(40, 3)) + [0, 0, 2]), counts, axis=0)
+    wi, wo = unit(rng.normal(size=(S, 3)) + [0, 0, 0.7]), unit(rng.normal(size=(S, 3)) + [0, 0, 0.7])
+    fr = rng.uniform(0.05, 0.4, (S, 3))
+    fr[rng.random(S) < 0.05] = np.nan
+    geo = sample_geometry(n, wi, wo, 1.38)
+    a1 = diffuse_albedo_ragged(off, n, wi, wo, fr, eta=1.38, k_discard=2)
+    a2 = diffuse_albedo_ragged(off, None, None, None, fr, eta=1.38, k_discard=2, geometry=geo)
+    np.testing.assert_array_equal(a1, a2)
+    f1 = specular_grey(off, n, wi, wo, fr, np.nan_to_num(a1), 1.38)
+    np.testing.assert_array_equal(f1, specular_grey(off, None, None, None, fr, np.nan_to_num(a1), 1.38, geometry=geo))
+    t1 = lobe_terms(n, wi, wo, "torrance_sparrow", 1.38)
+    t2 = lobe_terms(None, None, None, "torrance_sparrow", 1.38, geometry=geo)
+    for x, y in zip(t1[3:], t2[3:]):
+        np.testing.assert_array_equal(x, y)
+    rho, m, fitted = rng.uniform(0.1, 1, 40), rng.uniform(0.2, 0.6, 40), rng.random(40) > 0.2
+    r1 = refine_albedo_ragged(off, n, wi, wo, fr, a1, rho, m, fitted, 1.38)
+    np.testing.assert_array_equal(r1, refine_albedo_ragged(off, None, None, None, fr, a1, rho, m, fitted, 1.38,
+                                                           geometry=geo))
+    with pytest.raises(ValueError, match="eta"):
+        diffuse_albedo_ragged(off, None, None, None, fr, eta=1.4, geometry=geo)

@@ -58,29 +58,26 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from .brdf.fresnel import ETA_SKIN, fresnel_scalar
+from .brdf.fresnel import ETA_SKIN, transmittance  # noqa: F401  (transmittance: re-exported)
+from .sample_geometry import SampleGeometry, sample_geometry
 from .ragged import dense_to_ragged
 
 
-@njit(cache=True)
-def transmittance(c, eta):
-    """``Ft = 1 - F(c)`` for one cosine, clipped to [0, 1] as :func:`fresnel_transmittance` (numba)."""
-    return 1.0 - fresnel_scalar(min(max(c, 0.0), 1.0), eta)
 
 
 @njit(parallel=True, cache=True)
-def albedo_kernel(offsets, n, wi, wo, fr, eta, k_discard, grazing_penalty, cos_max, out):
+def albedo_kernel(offsets, cos_i, cos_o, ft_prod, fr, k_discard, grazing_penalty, cos_max, out):
     """Eq. 9's stable minimum of every lumitexel, over its existing samples only.
 
     Parameters
     ----------
     offsets : ndarray of shape (V + 1,) int64
         Lumitexel ``v``'s samples are ``offsets[v]:offsets[v + 1]``.
-    n, wi, wo : ndarray of shape (S, 3) float64
-        Unit normal (per sample), light and view direction of each sample.
+    cos_i, cos_o, ft_prod : ndarray of shape (S,) float64
+        Each sample's cosines with its normal and ``Ft Ft`` (:class:`~skin_model.sample_geometry.SampleGeometry`).
     fr : ndarray of shape (S, C) float64
         BRDF samples; a non-finite channel value is skipped.
-    eta, k_discard, grazing_penalty, cos_max : float, int, float, float
+    k_discard, grazing_penalty, cos_max : int, float, float
         As :func:`diffuse_albedo` (``cos_max`` = cos of its ``max_angle_deg``, >= 1e-6).
     out : ndarray of shape (V, C) float64, written; NaN where ``k_discard`` or fewer usable.
     """
@@ -92,12 +89,10 @@ def albedo_kernel(offsets, n, wi, wo, fr, eta, k_discard, grazing_penalty, cos_m
         ratio = np.empty((C, kk))
         count = np.zeros(C, np.int64)
         for j in range(offsets[v], offsets[v + 1]):
-            ci = n[j, 0] * wi[j, 0] + n[j, 1] * wi[j, 1] + n[j, 2] * wi[j, 2]
-            co = n[j, 0] * wo[j, 0] + n[j, 1] * wo[j, 1] + n[j, 2] * wo[j, 2]
-            c_min = min(ci, co)
+            c_min = min(cos_i[j], cos_o[j])
             if not c_min >= cos_max:                      # grazing (or NaN): not used
                 continue
-            ft = transmittance(ci, eta) * transmittance(co, eta)
+            ft = ft_prod[j]
             pen = 1.0 + grazing_penalty * (1.0 / c_min - 1.0)
             for c in range(C):
                 f = fr[j, c]
@@ -126,17 +121,22 @@ def albedo_kernel(offsets, n, wi, wo, fr, eta, k_discard, grazing_penalty, cos_m
 
 
 def diffuse_albedo_ragged(offsets, n, wi, wo, fr, eta: float = ETA_SKIN, k_discard: int = 5,
-                          grazing_penalty: float = 0.1, max_angle_deg: float = 80.0) -> np.ndarray:
+                          grazing_penalty: float = 0.1, max_angle_deg: float = 80.0,
+                          geometry: SampleGeometry | None = None) -> np.ndarray:
     """Eq. 9 on ragged lumitexels: ``offsets`` (V + 1,), per-sample ``n``, ``wi``, ``wo`` (S, 3), ``fr`` (S, C).
 
     Returns ``alpha`` (V, C) float64; see :func:`diffuse_albedo` for the parameters.
+    ``geometry``: the samples' :func:`~skin_model.sample_geometry.sample_geometry` at ``eta``, if a pass
+    has it already (``n``, ``wi``, ``wo`` are then not read).
     """
     fr = np.asarray(fr, dtype=np.float64)
     fr2 = fr[:, None] if fr.ndim == 1 else fr
     out = np.empty((len(offsets) - 1, fr2.shape[1]))
-    albedo_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(n, np.float64),
-                  np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
-                  np.ascontiguousarray(fr2), float(eta), max(int(k_discard), 0), float(grazing_penalty),
+    geo = geometry if geometry is not None else sample_geometry(n, wi, wo, eta)
+    if geo.eta != float(eta) or len(geo) != len(fr2):
+        raise ValueError(f"the geometry is of {len(geo)} samples at eta {geo.eta}, not {len(fr2)} at {eta}")
+    albedo_kernel(np.ascontiguousarray(offsets, np.int64), geo.cos_i, geo.cos_o, geo.ft,
+                  np.ascontiguousarray(fr2), max(int(k_discard), 0), float(grazing_penalty),
                   max(math.cos(math.radians(max_angle_deg)), 1e-6), out)
     return out[:, 0] if fr.ndim == 1 else out
 

@@ -34,11 +34,9 @@ import math
 import numpy as np
 from numba import njit, prange
 
-from skin_model.albedo import transmittance
 from skin_model.brdf.fresnel import ETA_SKIN
-from skin_model.brdf.geometry import local_cosines
-from skin_model.brdf.torrance_sparrow import ts_factors
 from skin_model.ragged import dense_to_ragged
+from skin_model.sample_geometry import SampleGeometry, sample_geometry
 from skin_model.select import median_inplace
 
 # samples whose modelled specular is below this share of the diffuse part vote on alpha
@@ -47,13 +45,14 @@ MIN_VOTERS = 5
 
 
 @njit(parallel=True, cache=True)
-def refine_kernel(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta, out):
+def refine_kernel(offsets, cos_i, cos_o, ft_prod, ts_p, ts_t, fr, albedo, rho_s, m, fitted, out):
     """Median of the per-sample diffuse estimates of every fitted lumitexel (Eqs. 9-10, 12).
 
     Parameters
     ----------
     offsets : ndarray of shape (V + 1,) int64
-    n, wi, wo : ndarray of shape (S, 3) float64, per-sample normal and directions
+    cos_i, cos_o, ft_prod, ts_p, ts_t : ndarray of shape (S,) float64, each sample's geometry at its
+        normal (:class:`~skin_model.sample_geometry.SampleGeometry`)
     fr : ndarray of shape (S, C) float64; a sample votes only if all channels are finite
     albedo : ndarray of shape (V, C), Eq. 9's estimate
     rho_s, m : ndarray of shape (V,), the Torrance-Sparrow lobe per lumitexel
@@ -83,13 +82,11 @@ def refine_kernel(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta, out):
                 good = good and math.isfinite(fr[j, c])
             if not good:
                 continue
-            ci, co, cd, ch = local_cosines(n[j, 0], n[j, 1], n[j, 2], wi[j, 0], wi[j, 1], wi[j, 2],
-                                           wo[j, 0], wo[j, 1], wo[j, 2])
-            if not (ci > 0.0 and co > 0.0):
+            if not (cos_i[j] > 0.0 and cos_o[j] > 0.0):
                 continue
-            p, t = ts_factors(ci, co, cd, ch, eta)
+            p, t = ts_p[j], ts_t[j]
             spec = rho_s[v] * p * math.exp(-t / m2) / m2 if p != 0.0 else 0.0      # Eq. 12
-            ft = transmittance(ci, eta) * transmittance(co, eta)
+            ft = ft_prod[j]
             if not spec < MAX_SPECULAR_SHARE * a_min / math.pi * ft:
                 continue
             for c in range(C):
@@ -100,14 +97,19 @@ def refine_kernel(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta, out):
                 out[v, c] = median_inplace(est[c], voters)            # = np.median, no copy
 
 
-def refine_albedo_ragged(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta: float = ETA_SKIN) -> np.ndarray:
-    """:func:`refine_albedo` on ragged lumitexels (``offsets`` (V + 1,), per-sample ``n``/``wi``/``wo`` (S, 3), ``fr`` (S, C))."""
+def refine_albedo_ragged(offsets, n, wi, wo, fr, albedo, rho_s, m, fitted, eta: float = ETA_SKIN,
+                         geometry: SampleGeometry | None = None) -> np.ndarray:
+    """:func:`refine_albedo` on ragged lumitexels (``offsets`` (V + 1,), per-sample ``n``/``wi``/``wo`` (S, 3),
+    ``fr`` (S, C)); ``geometry``: their :func:`~skin_model.sample_geometry.sample_geometry` at ``eta``, if the
+    pass has it (``n``, ``wi``, ``wo`` are then not read)."""
+    fr = np.ascontiguousarray(fr, np.float64)
+    geo = geometry if geometry is not None else sample_geometry(n, wi, wo, eta)
+    if geo.eta != float(eta) or len(geo) != len(fr):
+        raise ValueError(f"the geometry is of {len(geo)} samples at eta {geo.eta}, not {len(fr)} at {eta}")
     out = np.empty(np.shape(albedo))
-    refine_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(n, np.float64),
-                  np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
-                  np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(albedo, np.float64),
-                  np.ascontiguousarray(rho_s, np.float64), np.ascontiguousarray(m, np.float64),
-                  np.ascontiguousarray(fitted, np.bool_), float(eta), out)
+    refine_kernel(np.ascontiguousarray(offsets, np.int64), geo.cos_i, geo.cos_o, geo.ft, geo.ts_p, geo.ts_t, fr,
+                  np.ascontiguousarray(albedo, np.float64), np.ascontiguousarray(rho_s, np.float64),
+                  np.ascontiguousarray(m, np.float64), np.ascontiguousarray(fitted, np.bool_), out)
     return out
 
 

@@ -61,6 +61,12 @@ def fresnel_scalar(c, eta):
     return 0.5 * (r_s + r_p)
 
 
+@njit(cache=True)
+def transmittance(c, eta):
+    """``Ft = 1 - F(c)`` for one cosine, clipped to [0, 1] as :func:`fresnel_transmittance` (numba)."""
+    return 1.0 - fresnel_scalar(min(max(c, 0.0), 1.0), eta)
+
+
 def _cosines(cos_theta) -> np.ndarray:
     return np.clip(np.asarray(cos_theta, dtype=np.float64), 0.0, 1.0)
 

@@ -140,7 +140,7 @@ def fit_brdf(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SK
 
 
 def lobe_terms(n, wi, wo, model: str = "torrance_sparrow", eta: float = ETA_SKIN,
-               max_angle_deg: float = 80.0) -> tuple:
+               max_angle_deg: float = 80.0, geometry=None) -> tuple:
     """The geometric terms ``(A, q, cos_i)`` (S,) of Eq. 14 for every ragged sample (``kernels`` module docstring).
 
     They do not depend on the samples' values, so fits of the same lobe on the same normals
@@ -152,17 +152,28 @@ def lobe_terms(n, wi, wo, model: str = "torrance_sparrow", eta: float = ETA_SKIN
         Normal per sample and the directions.
     model, eta, max_angle_deg
         As :func:`fit_brdf`.
+    geometry : SampleGeometry, optional
+        For Torrance-Sparrow: the samples' :func:`~skin_model.sample_geometry.sample_geometry` at ``eta``,
+        if the pass has it (``n``, ``wi``, ``wo`` are then not read).
     """
     if model not in MODELS:
         raise ValueError(f"model must be one of {sorted(MODELS)}, got {model!r}")
     if not 0.0 <= max_angle_deg < 90.0:
         raise ValueError(f"max_angle_deg must be in [0, 90), got {max_angle_deg}")
+    cos_max = math.cos(math.radians(max_angle_deg))
+    if geometry is not None and model == "torrance_sparrow":
+        if geometry.eta != float(eta):
+            raise ValueError(f"the geometry is at eta {geometry.eta}, the fit at {eta}")
+        S = len(geometry)
+        a, q, cos_i = np.empty(S), np.empty(S), np.empty(S)
+        kernels.ts_terms_from_geometry(geometry.cos_i, geometry.cos_o, geometry.ts_p, geometry.ts_t, cos_max,
+                                       a, q, cos_i)
+        return model, float(eta), float(max_angle_deg), a, q, cos_i
     n = np.ascontiguousarray(n, np.float64)
     S = len(n)
     a, q, cos_i = np.empty(S), np.empty(S), np.empty(S)
     kernels.ragged_sample_terms(MODELS[model], n, np.ascontiguousarray(wi, np.float64),
-                                np.ascontiguousarray(wo, np.float64), float(eta),
-                                math.cos(math.radians(max_angle_deg)), a, q, cos_i)
+                                np.ascontiguousarray(wo, np.float64), float(eta), cos_max, a, q, cos_i)
     return model, float(eta), float(max_angle_deg), a, q, cos_i
 
 

@@ -251,6 +251,20 @@ def ragged_sample_terms(model, n, wi, wo, eta, cos_max, a, q, cos_i):
 
 
 @njit(parallel=True, cache=True)
+def ts_terms_from_geometry(cos_i, cos_o, ts_p, ts_t, cos_max, a, q, cos_i_out):
+    """:func:`ragged_sample_terms` for Torrance-Sparrow from a pass's shared geometry (the same arithmetic)."""
+    for k in prange(cos_i.shape[0]):
+        ci = cos_i[k]
+        cos_i_out[k] = ci
+        if ci < cos_max or cos_o[k] < cos_max:  # Weyrich 2006, Eq. 14: w = 0 beyond the cut-off
+            a[k] = 0.0
+            q[k] = 0.0
+        else:
+            a[k] = ts_p[k] * ci
+            q[k] = ts_t[k]
+
+
+@njit(parallel=True, cache=True)
 def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
                    min_samples, min_explained, rho_s, shape, rms, status, n_used):
     """Fit every ragged lumitexel in parallel; writes the five output arrays of shape (V,).

@@ -34,7 +34,7 @@ import time
 import numpy as np
 from numba import njit, prange
 
-from skin_model.albedo import diffuse_albedo_ragged, transmittance
+from skin_model.albedo import diffuse_albedo_ragged
 from skin_model.albedo_refine import refine_albedo_ragged
 from skin_model.brdf.fresnel import ETA_SKIN
 from skin_model.fit import FitStatus, fit_brdf_ragged
@@ -43,6 +43,7 @@ from skin_model.fit.result import BrdfFit
 from skin_model.normals.micro import micro_normals_ragged
 from skin_model.normals.photometric import photometric_normals_ragged
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.sample_geometry import SampleGeometry, sample_geometry
 
 # Stage settings and their defaults; process_session and the paper-scale bench override them.
 DEFAULTS = {
@@ -65,32 +66,30 @@ DEFAULTS = {
 
 
 @njit(parallel=True, cache=True)
-def specular_kernel(offsets, n, wi, wo, fr, albedo, eta, out):
+def specular_kernel(offsets, ft_prod, fr, albedo, out):
     """Eq. 10 then grey, per ragged sample: ``out[j] = mean_c(fr[j, c] - albedo[v, c] / pi Ft Ft)``.
 
     Parameters
     ----------
     offsets : ndarray of shape (V + 1,) int64
-    n, wi, wo : ndarray of shape (S, 3), per-sample normal and directions
+    ft_prod : ndarray of shape (S,), ``Ft(w_i) Ft(w_o)`` at each sample's normal
     fr : ndarray of shape (S, C)
     albedo : ndarray of shape (V, C)
-    eta : float
     out : ndarray of shape (S,), written
     """
     V = offsets.shape[0] - 1
     C = fr.shape[1]
     for v in prange(V):
         for j in range(offsets[v], offsets[v + 1]):
-            ci = n[j, 0] * wi[j, 0] + n[j, 1] * wi[j, 1] + n[j, 2] * wi[j, 2]
-            co = n[j, 0] * wo[j, 0] + n[j, 1] * wo[j, 1] + n[j, 2] * wo[j, 2]
-            ft = transmittance(ci, eta) * transmittance(co, eta) / math.pi
+            ft = ft_prod[j] / math.pi
             acc = 0.0
             for c in range(C):
                 acc += fr[j, c] - albedo[v, c] * ft                         # Weyrich 2006, Eq. 10
             out[j] = acc / C
 
 
-def specular_grey(offsets, n, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_SKIN) -> np.ndarray:
+def specular_grey(offsets, n, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_SKIN,
+                  geometry: SampleGeometry | None = None) -> np.ndarray:
     """Eq. 10 then grey: f_s = f_r - alpha/pi Ft(wi) Ft(wo), averaged over colour channels.
 
     Highlights on skin are the colour of the light (white here), so the grey
@@ -106,16 +105,20 @@ def specular_grey(offsets, n, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_S
     wi, wo : ndarray of shape (S, 3)
     fr : ndarray of shape (S, C)
     albedo : ndarray of shape (V, C)
+    geometry : SampleGeometry, optional
+        The samples' :func:`~skin_model.sample_geometry.sample_geometry` at ``eta``, if the pass has it
+        (``n``, ``wi``, ``wo`` are then not read).
 
     Returns
     -------
     ndarray of shape (S,), NaN where ``fr`` or ``albedo`` is.
     """
+    geo = geometry if geometry is not None else sample_geometry(n, wi, wo, eta)
+    if geo.eta != float(eta) or len(geo) != len(fr):
+        raise ValueError(f"the geometry is of {len(geo)} samples at eta {geo.eta}, not {len(fr)} at {eta}")
     out = np.empty(len(fr))
-    specular_kernel(np.ascontiguousarray(offsets, np.int64), np.ascontiguousarray(n, np.float64),
-                    np.ascontiguousarray(wi, np.float64), np.ascontiguousarray(wo, np.float64),
-                    np.ascontiguousarray(fr, np.float64), np.ascontiguousarray(albedo, np.float64),
-                    float(eta), out)
+    specular_kernel(np.ascontiguousarray(offsets, np.int64), geo.ft, np.ascontiguousarray(fr, np.float64),
+                    np.ascontiguousarray(albedo, np.float64), out)
     return out
 
 
@@ -213,23 +216,25 @@ def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable
     eta = cfg["eta"]
     V = len(off) - 1
     t = time.perf_counter()
+    geo = sample_geometry(n_s, wi, wo, eta)                        # shared by every kernel below
     k_discard = cfg["k_discard"]
     if k_discard is None:
         k_discard = max(1, int(cfg["albedo_discard_fraction"] * np.median(counts[usable]))) if usable.any() else 1
-    albedo = diffuse_albedo_ragged(off, n_s, wi, wo, fr, eta=eta, k_discard=int(k_discard))        # Eq. 9
+    albedo = diffuse_albedo_ragged(off, n_s, wi, wo, fr, eta=eta, k_discard=int(k_discard), geometry=geo)  # Eq. 9
     albedo[~usable] = np.nan
     t_albedo = time.perf_counter() - t
     t = time.perf_counter()
     iterations = int(cfg["albedo_refine_iterations"])
-    terms = lobe_terms(n_s, wi, wo, "torrance_sparrow", eta)       # the same geometry for every round
+    terms = lobe_terms(n_s, wi, wo, "torrance_sparrow", eta, geometry=geo)
     for it in range(1 + iterations):
-        fs = specular_grey(off, n_s, wi, wo, fr, np.where(usable[:, None], albedo, 0.0), eta)       # Eq. 10
+        fs = specular_grey(off, n_s, wi, wo, fr, np.where(usable[:, None], albedo, 0.0), eta, geometry=geo)  # Eq. 10
         ts = fit_brdf_ragged(off, n_s, wi, wo, fs, model="torrance_sparrow", eta=eta,
                              n_grid=int(cfg["brdf_grid"]), terms=terms)                             # Eq. 14
         if it == iterations:
             break
         albedo = refine_albedo_ragged(off, n_s, wi, wo, fr, albedo, ts.rho_s, ts.shape_param,
-                                      usable & (ts.status == FitStatus.FITTED), eta)
+                                      usable & (ts.status == FitStatus.FITTED), eta, geometry=geo)
+    del geo, terms
     out = {"albedo": albedo}
     out.update(_fit_fields("ts", ts, usable, V))
     out.update(_fit_fields("bp", blinn_phong_fit(off, n_s, wi, wo, fs, cfg), usable, V))
