@@ -65,7 +65,7 @@ from .ragged import dense_to_ragged
 
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def albedo_kernel(offsets, cos_i, cos_o, ft_prod, fr, k_discard, grazing_penalty, cos_max, out):
     """Eq. 9's stable minimum of every lumitexel, over its existing samples only.
 

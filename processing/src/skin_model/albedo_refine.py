@@ -44,7 +44,7 @@ MAX_SPECULAR_SHARE = 0.2
 MIN_VOTERS = 5
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def refine_kernel(offsets, cos_i, cos_o, ft_prod, ts_p, ts_t, fr, albedo, rho_s, m, fitted, out):
     """Median of the per-sample diffuse estimates of every fitted lumitexel (Eqs. 9-10, 12).
 

@@ -51,7 +51,7 @@ class SampleGeometry:
         return len(self.cos_i)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def geometry_kernel(n, wi, wo, eta, cos_i, cos_o, ft, ts_p, ts_t):
     """:class:`SampleGeometry`'s arrays of every sample, written (``n``, ``wi``, ``wo`` of shape (S, 3))."""
     for k in prange(n.shape[0]):

@@ -239,7 +239,7 @@ def sample_terms_flat(model, n, wi, wo, k, eta, cos_max):
     return cos_i / (2.0 * math.pi), q, cos_i
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def ragged_sample_terms(model, n, wi, wo, eta, cos_max, a, q, cos_i):
     """:func:`sample_terms_flat` of every ragged sample: ``a``, ``q``, ``cos_i`` of shape (S,), written.
 
@@ -250,7 +250,7 @@ def ragged_sample_terms(model, n, wi, wo, eta, cos_max, a, q, cos_i):
         a[k], q[k], cos_i[k] = sample_terms_flat(model, n, wi, wo, k, eta, cos_max)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def ts_terms_from_geometry(cos_i, cos_o, ts_p, ts_t, cos_max, a, q, cos_i_out):
     """:func:`ragged_sample_terms` for Torrance-Sparrow from a pass's shared geometry (the same arithmetic)."""
     for k in prange(cos_i.shape[0]):
@@ -264,7 +264,7 @@ def ts_terms_from_geometry(cos_i, cos_o, ts_p, ts_t, cos_max, a, q, cos_i_out):
             q[k] = ts_t[k]
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
                    min_samples, min_explained, rho_s, shape, rms, status, n_used):
     """Fit every ragged lumitexel in parallel; writes the five output arrays of shape (V,).
@@ -337,7 +337,7 @@ def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
             status[i] = _FITTED
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def prepare_samples(model, n, wi, wo, fs, eta, cos_max, u, v, q):
     """Per-sample ``u = A y``, ``v = A^2``, ``q`` of shape (V, K); ``v = 0`` for unused samples."""
     n_vert, n_samp = fs.shape

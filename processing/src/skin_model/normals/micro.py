@@ -29,7 +29,7 @@ from numba import njit, prange
 from skin_model.normals.smooth import normalize
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def micro_kernel(offsets, camera, n_cameras, wi, wo, values, diffuse_normals, cos_max, out, hit):
     """Brightest sample's half-vector per ragged lumitexel and camera (Sec. 5.1).
 

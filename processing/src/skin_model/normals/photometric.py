@@ -172,7 +172,7 @@ def _ps_fit(n_mesh, r0, r1, r2, wi, wo, fr, s, e, eta, trim_low, trim_high, n_it
     return True, g0, g1, g2, rms, float(used)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def ps_kernel(offsets, camera, n_cameras, n, wi, wo, fr, eta, trim_low, trim_high, n_iter, min_samples,
               cos_h_max, cos_max, n_outer, out_n, out_a, out_view, out_rms, out_used):
     """Robust photometric stereo of every ragged lumitexel and camera, in parallel over vertices.

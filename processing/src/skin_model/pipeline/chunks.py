@@ -69,7 +69,7 @@ def sample_codec():
     return BloscCodec(cname="lz4", clevel=5, shuffle="shuffle")
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def directions_kernel(offsets, slot, n_leds, vertices, led_mm, centers_mm, wi, wo, camera, led):
     """Unit light and view directions, camera and LED of every ragged sample, from the geometry (as Eq. 8).
 

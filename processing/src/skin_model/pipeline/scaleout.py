@@ -2,9 +2,8 @@
 
 The stage of :func:`skin_model.pipeline.stages.vertex_chunk_stage` depends
 only on one chunk of the store, so a face is an embarrassingly parallel
-map.  By default the map runs in this process, one chunk after another (the
-numba kernels already use every core, and one chunk at a time bounds the
-memory), with the next chunk read while the current one computes; with ``scheduler="tcp://host:port"``
+map.  By default the map runs in this process, one chunk per core at a time
+(each on one thread: see :func:`_in_process`); with ``scheduler="tcp://host:port"``
 the chunks are submitted to that ``distributed`` scheduler and its workers
 read the store themselves (the store path must be visible to them: a shared
 file system, or the same machine).  Results come back in chunk order, so
@@ -18,9 +17,11 @@ References
 
 from __future__ import annotations
 
+import itertools
 import time
+from concurrent.futures import FIRST_COMPLETED, ThreadPoolExecutor, wait
 
-from concurrent.futures import ThreadPoolExecutor
+import numba
 
 from skin_model.errors import ProcessingError
 from skin_model.pipeline.chunks import LumitexelStore
@@ -31,7 +32,7 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
                progress=None, function=vertex_chunk_stage, connect_timeout_s: float = 20.0) -> dict:
     """Run ``function(store_path, start, stop, settings)`` on every chunk and merge the results.
 
-    In process the function is also given the chunk's lumitexels, read ahead
+    In process the function is given the chunk's lumitexels, read on its thread
     (``lumitexels=``, a :class:`~skin_model.pipeline.chunks.RaggedLumitexels`).
 
     Parameters
@@ -69,34 +70,45 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
     return merged
 
 
-def _read(path: str, start: int, stop: int):
-    return LumitexelStore(path).read(start, stop)
+def _one_chunk(function, path: str, start: int, stop: int, settings):
+    """Read and run one chunk on this thread alone (numba's kernels on one thread here)."""
+    numba.set_num_threads(1)                      # thread-local: the other chunk has the other core
+    t = time.perf_counter()
+    lt = LumitexelStore(path).read(start, stop)
+    read_s = time.perf_counter() - t
+    res = function(path, start, stop, settings, lumitexels=lt)
+    res["timings"]["read_s"] = read_s
+    return res
 
 
 def _in_process(function, path, ranges, settings, progress, merge: ChunkMerge) -> None:
-    """The chunks one after another, each chunk's read overlapped with the previous chunk's kernels.
+    """As many chunks at once as numba has threads, each chunk on one thread.
 
-    The read (decompression, the float64 copy, the directions) is mostly
-    single-threaded while the kernels use every core, so a reader thread
-    fetches chunk ``k + 1`` while chunk ``k`` computes; the chunk function gets
-    the lumitexels it would have read (``lumitexels=``), so the results are
-    those of the chunk function alone.  ``read_s`` becomes the time the
-    kernels waited for a read.  Two chunks' samples are in memory at once.
+    A chunk's stages are short kernels with NumPy and Python between them
+    (and the read, mostly single-threaded); run one chunk at a time on all
+    cores and every core waits at each kernel's end for the slowest, and
+    idles through the serial parts.  One chunk per thread keeps every core
+    busy to the end of the face (measured in docs/performance.md).  The
+    kernels release the GIL, and each writes per-lumitexel results only, so
+    the results do not depend on the schedule; ``merge`` takes them in any
+    order.  At most ``threads`` chunks are in memory at once.
     """
-    with ThreadPoolExecutor(max_workers=1, thread_name_prefix="chunk-read") as reader:
-        ahead = reader.submit(_read, path, *ranges[0]) if ranges else None
-        for k, (s, e) in enumerate(ranges):
-            t = time.perf_counter()
-            lt = ahead.result()
-            waited = time.perf_counter() - t
-            ahead = reader.submit(_read, path, *ranges[k + 1]) if k + 1 < len(ranges) else None
-            res = function(path, s, e, settings, lumitexels=lt)
-            del lt
-            res["timings"]["read_s"] = waited
-            merge.add(s, e, res)
-            del res
-            if progress:
-                progress(k + 1, len(ranges))
+    threads = max(1, min(numba.get_num_threads(), len(ranges)))
+    done = 0
+    with ThreadPoolExecutor(max_workers=threads, thread_name_prefix="chunk") as pool:
+        pending = {}
+        queue = iter(ranges)
+        for s, e in itertools.islice(queue, threads):
+            pending[pool.submit(_one_chunk, function, path, s, e, settings)] = (s, e)
+        while pending:
+            finished, _ = wait(pending, return_when=FIRST_COMPLETED)
+            for future in finished:
+                merge.add(*pending.pop(future), future.result())
+                done += 1
+                if progress:
+                    progress(done, len(ranges))
+                for s, e in itertools.islice(queue, 1):
+                    pending[pool.submit(_one_chunk, function, path, s, e, settings)] = (s, e)
 
 
 def _distributed(function, path, ranges, settings, address, progress, timeout_s, merge: ChunkMerge) -> None:

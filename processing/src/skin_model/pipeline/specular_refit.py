@@ -68,7 +68,7 @@ def write_pass_normals(path, diffuse: np.ndarray, chunk_vertices: int) -> str:
     return str(path)
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def _corrected_kernel(offsets, n_mesh, n_d, fr, wi, min_cos, fr_d, n_s, counts):
     for v in prange(offsets.shape[0] - 1):
         k = 0

@@ -65,7 +65,7 @@ DEFAULTS = {
 }
 
 
-@njit(parallel=True, cache=True)
+@njit(parallel=True, cache=True, nogil=True)
 def specular_kernel(offsets, ft_prod, fr, albedo, out):
     """Eq. 10 then grey, per ragged sample: ``out[j] = mean_c(fr[j, c] - albedo[v, c] / pi Ft Ft)``.
 
