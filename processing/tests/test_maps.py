@@ -9,6 +9,7 @@ from skin_model.geometry.mesh import Mesh
 from skin_model.geometry.subdivide import loop_step
 from skin_model.maps import bake_vertex_values, push_pull, rasterize_atlas, read_exr, write_exr
 from skin_model.maps.face_maps import write_face_maps
+from skin_model.maps.pushpull import push_pull_into
 
 
 def ico_sphere(levels=4, radius=80.0):
@@ -73,3 +74,60 @@ def test_face_maps_are_2048_float32_with_named_channels(tmp_path):
     assert ch["q.A"].shape == (2048, 2048) and ch["q.A"].dtype == np.float32
     assert np.all(np.isfinite(ch["q.A"])) and np.abs(ch["q.A"]).max() <= 1.0 + 1e-6
     assert info["files"] == ["test.exr"] and (tmp_path / "atlas.npz").exists()
+
+
+def _bake_reference(faces, raster, values):
+    """The NumPy baking the numba kernel replaced (gather, einsum, push-pull in float64, cast)."""
+    vals = np.asarray(values, dtype=np.float64)
+    flat = vals.reshape(len(vals), -1)
+    inside = raster.face_id >= 0
+    corners = np.asarray(faces)[raster.face_id[inside]]
+    texel = np.einsum("tk,tkc->tc", raster.bary[inside].astype(np.float64), flat[corners])
+    out = np.full(raster.face_id.shape + (flat.shape[1],), np.nan)
+    out[inside] = texel
+    out = push_pull(out, np.all(np.isfinite(out), axis=-1).astype(np.float64))
+    return out.reshape(raster.face_id.shape + vals.shape[1:]).astype(np.float32)
+
+
+def test_bake_equals_the_numpy_reference_to_the_bit():
+    mesh = ico_sphere(3)
+    raster = rasterize_atlas(build_atlas(mesh, size=256))
+    rng = np.random.default_rng(3)
+    vals = np.column_stack([mesh.vertices / 80.0, rng.lognormal(size=len(mesh.vertices))])
+    vals[::11, 1] = np.nan                    # one channel missing: the texel is filled in every channel
+    for v in (vals, vals[:, 3]):              # (V, C) and (V,)
+        got, ref = bake_vertex_values(mesh.faces, raster, v), _bake_reference(mesh.faces, raster, v)
+        assert got.dtype == np.float32 and got.shape == ref.shape
+        # same sums in the same order: equal to the last bit, not merely close
+        assert np.array_equal(got, ref)
+    with pytest.raises(ValueError, match="must index"):
+        bake_vertex_values(mesh.faces, raster, vals[:10])
+
+
+def test_push_pull_into_float32_is_the_float64_result_rounded_once():
+    rng = np.random.default_rng(4)
+    v = rng.random((37, 50, 3))
+    w = (rng.random((37, 50)) > 0.8) * rng.random((37, 50))      # fractional weights too
+    ref = push_pull(v, w)
+    before = v.copy()
+    out = push_pull_into(v, w, np.empty(v.shape, np.float32))
+    assert np.array_equal(out, ref.astype(np.float32)) and np.array_equal(v, before)   # input untouched
+    assert np.array_equal(push_pull(v[:1, :1], np.ones((1, 1))), v[:1, :1])          # a 1x1 map is itself
+    with pytest.raises(ValueError, match="C-contiguous"):
+        push_pull_into(v, w, np.empty((37, 50, 3), np.float32)[:, ::-1])
+
+
+def test_exr_bytes_do_not_depend_on_threads(tmp_path):
+    import OpenEXR
+
+    img = np.random.default_rng(5).random((300, 200)).astype(np.float32)
+    before = OpenEXR.global_thread_count()
+    try:
+        OpenEXR.set_global_thread_count(0)          # the binding's default: no thread pool
+        header = {"compression": OpenEXR.ZIP_COMPRESSION, "type": OpenEXR.scanlineimage}
+        OpenEXR.File(dict(header), {"a.R": img.copy()}).write(str(tmp_path / "serial.exr"))
+        write_exr(tmp_path / "pool.exr", {"a.R": img})
+        assert OpenEXR.global_thread_count() >= 1
+    finally:
+        OpenEXR.set_global_thread_count(before)
+    assert (tmp_path / "serial.exr").read_bytes() == (tmp_path / "pool.exr").read_bytes()

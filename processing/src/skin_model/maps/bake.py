@@ -22,7 +22,7 @@ import numba
 import numpy as np
 
 from skin_model.geometry.atlas import Atlas
-from skin_model.maps.pushpull import push_pull
+from skin_model.maps.pushpull import push_pull_into
 
 
 @numba.njit(cache=True)
@@ -82,6 +82,34 @@ def rasterize_atlas(atlas: Atlas, size: int | None = None) -> AtlasRaster:
     return AtlasRaster(face_id, bary)
 
 
+@numba.njit(cache=True, parallel=True)
+def _interpolate(face_id, bary, faces, values, out, known) -> None:
+    """Texel ``out = sum_k bary_k values[corner_k]`` (NaN in gutters); ``known`` 1 where all channels are finite.
+
+    The sum runs over the corners in order, as the ``einsum`` it replaced
+    did, so that the texels are the same to the last bit.
+    """
+    h, w = face_id.shape
+    c = values.shape[1]
+    for y in numba.prange(h):
+        for x in range(w):
+            f = face_id[y, x]
+            if f < 0:
+                for k in range(c):
+                    out[y, x, k] = np.nan
+                known[y, x] = 0.0
+                continue
+            a, b, d = faces[f, 0], faces[f, 1], faces[f, 2]
+            w0, w1, w2 = np.float64(bary[y, x, 0]), np.float64(bary[y, x, 1]), np.float64(bary[y, x, 2])
+            ok = 1.0
+            for k in range(c):
+                val = w0 * values[a, k] + w1 * values[b, k] + w2 * values[d, k]
+                out[y, x, k] = val
+                if not np.isfinite(val):
+                    ok = 0.0
+            known[y, x] = ok
+
+
 def bake_vertex_values(faces: np.ndarray, raster: AtlasRaster, values: np.ndarray,
                        fill: bool = True) -> np.ndarray:
     """Interpolate per-vertex ``values`` into a map, then push-pull the rest.
@@ -101,15 +129,18 @@ def bake_vertex_values(faces: np.ndarray, raster: AtlasRaster, values: np.ndarra
     ndarray of shape (H, W) or (H, W, C), float32
     """
     vals = np.asarray(values, dtype=np.float64)
-    flat = vals.reshape(len(vals), -1)
-    inside = raster.face_id >= 0
-    fid = raster.face_id[inside]
-    corners = np.asarray(faces)[fid]                                   # (T, 3)
-    w = raster.bary[inside].astype(np.float64)
-    texel = np.einsum("tk,tkc->tc", w, flat[corners])
-    out = np.full(raster.face_id.shape + (flat.shape[1],), np.nan)
-    out[inside] = texel
-    if fill:
-        known = np.all(np.isfinite(out), axis=-1)
-        out = push_pull(out, known.astype(np.float64))
-    return out.reshape(raster.face_id.shape + vals.shape[1:]).astype(np.float32)
+    flat = np.ascontiguousarray(vals.reshape(len(vals), -1))
+    faces = np.ascontiguousarray(faces, dtype=np.int64)
+    shape = raster.face_id.shape
+    if faces.ndim != 2 or faces.shape[1] != 3 or (faces.size and (faces.min() < 0 or faces.max() >= len(flat))):
+        raise ValueError(f"faces {faces.shape} must index the {len(flat)} vertex values")
+    if raster.face_id.max(initial=-1) >= len(faces):
+        raise ValueError(f"the raster covers face {raster.face_id.max()} of a mesh of {len(faces)} faces")
+    texels = np.empty(shape + (flat.shape[1],))
+    known = np.empty(shape)
+    _interpolate(raster.face_id, raster.bary, faces, flat, texels, known)
+    if fill:                       # the float32 map is written by push-pull's last level directly
+        out = push_pull_into(texels, known, np.empty(texels.shape, np.float32))
+    else:
+        out = texels.astype(np.float32)
+    return out.reshape(shape + vals.shape[1:])

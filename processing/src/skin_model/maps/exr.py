@@ -6,6 +6,10 @@ parts").  Channels are named ``<quantity>.<component>`` (``albedo.R``,
 quantities and any EXR viewer lists them.  The OpenEXR 3.x binding mutates
 the dictionaries it is given, so copies are passed; it has no float64, so
 values are written as float32 (never half: the maps feed fits and renders).
+The binding starts with OpenEXR's global thread pool off (0 threads, every
+block compressed in the caller's thread); :func:`write_exr` turns it on with
+one thread per usable core, which ZIP-compresses the blocks in parallel and
+writes the same bytes (``test_exr_bytes_do_not_depend_on_threads``).
 Row 0 is the top row of the image, texture ``v = 0``.
 
 References
@@ -16,6 +20,7 @@ References
 
 from __future__ import annotations
 
+import os
 from pathlib import Path
 
 import numpy as np
@@ -51,15 +56,24 @@ def write_exr(path, channels: dict, attributes: dict | None = None) -> Path:
     header.update({str(k): str(v) for k, v in (attributes or {}).items()})
     path = Path(path)
     tmp = path.with_name(path.name + ".part")
+    _use_cores(OpenEXR)
     OpenEXR.File(dict(header), dict(data)).write(str(tmp))
     tmp.replace(path)
     return path
+
+
+def _use_cores(OpenEXR) -> None:
+    """OpenEXR's global thread pool at one thread per usable core, unless someone set it larger."""
+    cores = len(os.sched_getaffinity(0)) if hasattr(os, "sched_getaffinity") else (os.cpu_count() or 1)
+    if OpenEXR.global_thread_count() < cores:
+        OpenEXR.set_global_thread_count(cores)
 
 
 def read_exr(path) -> tuple[dict, dict]:
     """Channels ``{name: (H, W) float32}`` and the header of an EXR file."""
     import OpenEXR
 
+    _use_cores(OpenEXR)
     try:
         with OpenEXR.File(str(path), separate_channels=True) as f:
             channels = {k: np.array(c.pixels, dtype=np.float32) for k, c in f.channels().items()}

@@ -59,8 +59,9 @@ def write_face_maps(folder, mesh: Mesh, groups: dict, size: int = 2048, attribut
     folder = Path(folder)
     atlas = build_atlas(mesh, size=size)
     raster = rasterize_atlas(atlas)
-    np.savez_compressed(folder / "atlas.npz", uv=atlas.uv.astype(np.float32), chart=atlas.chart,
-                        faces=np.asarray(mesh.faces))
+    # uncompressed: zlib took 0.5 s at 100k vertices for a 5 MB saving (docs/performance.md)
+    np.savez(folder / "atlas.npz", uv=atlas.uv.astype(np.float32), chart=atlas.chart,
+             faces=np.asarray(mesh.faces))
     files = []
     for group, channels in groups.items():
         names = list(channels)

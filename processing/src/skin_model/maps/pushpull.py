@@ -48,17 +48,19 @@ def _pull(values: np.ndarray, weights: np.ndarray):
 
 
 @numba.njit(cache=True, parallel=True)
-def _push(values: np.ndarray, weights: np.ndarray, coarse: np.ndarray) -> np.ndarray:
-    """One push level: ``v = w v + (1 - w) v_coarse`` with the coarse parent of each texel."""
+def _push(values: np.ndarray, weights: np.ndarray, coarse: np.ndarray, out: np.ndarray) -> None:
+    """One push level into ``out``: ``v = w v + (1 - w) v_coarse`` with the coarse parent of each texel.
+
+    ``out`` may be ``values`` itself (each texel is read before it is
+    written) or a float32 map (the float64 value rounded once, as ``astype``).
+    """
     h, w, c = values.shape
-    out = np.empty_like(values)
     for i in numba.prange(h):
         for j in range(w):
             a = weights[i, j]
             for k in range(c):
                 up = coarse[i // 2, j // 2, k]
                 out[i, j, k] = up if a <= 0.0 else a * values[i, j, k] + (1.0 - a) * up
-    return out
 
 
 def push_pull(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
@@ -78,16 +80,38 @@ def push_pull(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
         texel had weight.
     """
     values = np.asarray(values, dtype=np.float64)
+    return push_pull_into(values, weights, np.empty(values.shape))
+
+
+def push_pull_into(values: np.ndarray, weights: np.ndarray, out: np.ndarray) -> np.ndarray:
+    """:func:`push_pull` written into ``out`` (C-contiguous, the shape of ``values``; float64 or float32).
+
+    The pyramid is computed in float64 either way; a float32 ``out`` holds
+    the float64 result rounded once (the same numbers as
+    ``push_pull(values, weights).astype(np.float32)``) without the float64
+    map.  ``values`` is not modified.  Returns ``out``.
+    """
+    values = np.asarray(values, dtype=np.float64)
     weights = np.clip(np.asarray(weights, dtype=np.float64), 0.0, 1.0)
     if weights.shape != values.shape[:2]:
         raise ValueError(f"weights {weights.shape} must match the map's (H, W) {values.shape[:2]}")
+    if out.shape != values.shape or not out.flags.c_contiguous or out.dtype not in (np.float32, np.float64):
+        raise ValueError(f"out must be a C-contiguous float32/float64 array of shape {values.shape}, got "
+                         f"{out.dtype} {out.shape}")
     if not np.any(weights > 0):
-        return np.full(values.shape, np.nan)
+        out[...] = np.nan
+        return out
     v3 = values.reshape(values.shape[:2] + (-1,))          # texels of weight 0 are never read
+    o3 = out.reshape(v3.shape)
     levels = [(v3, weights)]
     while max(levels[-1][1].shape) > 1:                            # Gortler 1996: pull
         levels.append(_pull(*levels[-1]))
+    if len(levels) == 1:
+        o3[...] = v3
+        return out
     filled = levels[-1][0]
-    for v, w in reversed(levels[:-1]):                             # Gortler 1996: push
-        filled = _push(v, w, filled)
-    return filled.reshape(values.shape)
+    for v, w in reversed(levels[1:-1]):                            # Gortler 1996: push, in place on
+        _push(v, w, filled, v)                                     # the pulled levels this call owns
+        filled = v
+    _push(v3, weights, filled, o3)                                 # the finest level into ``out``
+    return out
