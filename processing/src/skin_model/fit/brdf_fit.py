@@ -25,6 +25,7 @@ References
 from __future__ import annotations
 
 import math
+from dataclasses import dataclass
 
 import numpy as np
 from ..brdf.fresnel import ETA_SKIN
@@ -187,6 +188,42 @@ def fit_brdf_ragged(offsets, n, wi, wo, fs, model: str = "torrance_sparrow", eta
     return BrdfFit(model, rho_s, shape, rms, status, n_used)
 
 
+@dataclass
+class UniformSamples:
+    """Eq. 14's per-sample terms for spatially uniform fits, prepared once and sliced by lumitexel.
+
+    ``u = A y``, ``v = A^2`` (0 for a sample of weight 0) and ``q`` of
+    :mod:`skin_model.fit.kernels`, each of shape (V, K).  They depend on the
+    samples only, not on the lobe, so one preparation serves the fit over
+    all lumitexels and over any subset of them (a face region): rows
+    ``rows`` of these arrays are exactly what preparing those lumitexels
+    alone gives.
+    """
+
+    model: str
+    code: int
+    u: np.ndarray
+    v: np.ndarray
+    q: np.ndarray
+    x_lo: float
+    x_hi: float
+
+    def take(self, rows: np.ndarray) -> "UniformSamples":
+        """The lumitexels ``rows`` (an index array), in that order."""
+        return UniformSamples(self.model, self.code, self.u[rows], self.v[rows], self.q[rows], self.x_lo, self.x_hi)
+
+
+def prepare_uniform(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SKIN, *,
+                    max_angle_deg: float = 80.0, bounds=None) -> UniformSamples:
+    """The per-sample terms of :func:`fit_brdf_uniform` (arguments as there), for :func:`fit_uniform_prepared`."""
+    n, wi, wo, fs, code, x_lo, x_hi, cos_max = _inputs(n, wi, wo, fs, model, bounds, max_angle_deg)
+    u = np.empty_like(fs)
+    v = np.empty_like(fs)
+    q = np.empty_like(fs)
+    kernels.prepare_samples(code, n, wi, wo, fs, float(eta), cos_max, u, v, q)
+    return UniformSamples(model, code, u, v, q, x_lo, x_hi)
+
+
 def fit_brdf_uniform(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SKIN, *,
                      max_angle_deg: float = 80.0, bounds=None, min_samples: int = 20,
                      n_grid: int = 8, xtol: float = 1e-4) -> BrdfFit:
@@ -206,13 +243,21 @@ def fit_brdf_uniform(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float 
         Fields are 0-d arrays: one ``rho_s``, ``m`` / ``exponent``, ``rms``,
         ``status`` and the total ``n_samples``.
     """
+    prepared = prepare_uniform(n, wi, wo, fs, model, eta, max_angle_deg=max_angle_deg, bounds=bounds)
+    return fit_uniform_prepared(prepared, min_samples=min_samples, n_grid=n_grid, xtol=xtol)
+
+
+def fit_uniform_prepared(samples: UniformSamples, rows=slice(None), *, min_samples: int = 20, n_grid: int = 8,
+                         xtol: float = 1e-4) -> BrdfFit:
+    """:func:`fit_brdf_uniform` over the lumitexels ``rows`` (a slice: no copy) of prepared samples.
+
+    The same numbers as :func:`fit_brdf_uniform` on those lumitexels alone
+    (the same arrays in the same order reach the same sums).
+    """
     from scipy.optimize import minimize_scalar  # imported here: scipy.optimize takes ~1 s to import
 
-    n, wi, wo, fs, code, x_lo, x_hi, cos_max = _inputs(n, wi, wo, fs, model, bounds, max_angle_deg)
-    u = np.empty_like(fs)
-    v = np.empty_like(fs)
-    q = np.empty_like(fs)
-    kernels.prepare_samples(code, n, wi, wo, fs, float(eta), cos_max, u, v, q)
+    model, code, x_lo, x_hi = samples.model, samples.code, samples.x_lo, samples.x_hi
+    u, v, q = samples.u[rows], samples.v[rows], samples.q[rows]
     used = v > 0.0
     count = int(np.count_nonzero(used))
 
@@ -225,9 +270,15 @@ def fit_brdf_uniform(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float 
         return result(np.nan, np.nan, np.nan, FitStatus.TOO_FEW_SAMPLES)
     s_yy = float(np.sum(u[used] ** 2 / v[used]))  # (A y)^2 / A^2 = y^2
     q_min = float(q[used].min())
+    seen = {}                                     # x -> sums: the optimum's are not computed twice
+
+    def sums(x):
+        if x not in seen:
+            seen[x] = kernels.sums_all(code, u, v, q, q_min, x)
+        return seen[x]
 
     def f(x):
-        s_ya, s_aa = kernels.sums_all(code, u, v, q, q_min, x)
+        s_ya, s_aa = sums(x)
         return -s_ya * s_ya / s_aa if s_ya > 0.0 and s_aa > 0.0 else 0.0
 
     grid = np.linspace(x_lo, x_hi, n_grid)
@@ -236,7 +287,7 @@ def fit_brdf_uniform(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float 
     a, b = grid[max(j - 1, 0)], grid[min(j + 1, n_grid - 1)]
     best = minimize_scalar(f, bounds=(a, b), method="bounded", options={"xatol": xtol})
     x = float(best.x) if best.fun <= values[j] else float(grid[j])
-    s_ya, s_aa = kernels.sums_all(code, u, v, q, q_min, x)
+    s_ya, s_aa = sums(x)
     if s_ya <= 0.0 or s_aa <= 0.0:
         return result(0.0, np.nan, math.sqrt(s_yy / count), FitStatus.NO_HIGHLIGHT)
     log_rho = math.log(s_ya / s_aa) - kernels.log_scale(code, x) + kernels.lam_of(code, x) * q_min

@@ -20,6 +20,7 @@ import time
 import numpy as np
 
 from skin_model.fit import FitStatus, fit_brdf_uniform
+from skin_model.fit.brdf_fit import UniformSamples, fit_uniform_prepared, prepare_uniform
 from skin_model.fit.fill import fill_from_neighbours
 from skin_model.fit.model_select import Candidate, choose, per_lumitexel_candidate
 from skin_model.normals import (PhotometricNormals, blend_micro_normals, blend_normals, correct_normals,
@@ -40,27 +41,69 @@ SPECULAR_NORMALS = ("mesh", "diffuse")
 REFIT_KEYS = ("samples", "usable", "albedo", "pool_vertex", "pool_n", "pool_wi", "pool_wo", "pool_fs")
 
 
-def uniform_fit(pool: dict, mask: np.ndarray, model: str = "torrance_sparrow", eta: float = ETA_SKIN):
-    """Spatially uniform lobe (Fig. 7d) over the pooled samples selected by ``mask`` (P,)."""
+def prepare_pool(pool: dict, model: str = "torrance_sparrow", eta: float = ETA_SKIN) -> UniformSamples:
+    """Eq. 14's terms of every pooled sample (P one-sample lumitexels), for the face's and each region's fit."""
+    return prepare_uniform(pool["pool_n"], pool["pool_wi"][:, None], pool["pool_wo"][:, None],
+                           pool["pool_fs"][:, None], model=model, eta=eta)
+
+
+def uniform_fit(pool: dict, mask: np.ndarray, model: str = "torrance_sparrow", eta: float = ETA_SKIN,
+                prepared: UniformSamples | None = None):
+    """Spatially uniform lobe (Fig. 7d) over the pooled samples selected by ``mask`` (P,).
+
+    ``prepared`` (:func:`prepare_pool` of ``pool``, same model and eta) skips the preparation.
+    """
+    mask = np.asarray(mask, bool)
+    if prepared is not None:
+        return fit_uniform_prepared(prepared if mask.all() else prepared.take(np.nonzero(mask)[0]))
+    if mask.all():                                         # the whole pool: no masked copies
+        return fit_brdf_uniform(pool["pool_n"], pool["pool_wi"][:, None], pool["pool_wo"][:, None],
+                                pool["pool_fs"][:, None], model=model, eta=eta)
     n = np.ascontiguousarray(pool["pool_n"][mask])
     return fit_brdf_uniform(n, pool["pool_wi"][mask][:, None], pool["pool_wo"][mask][:, None],
                             pool["pool_fs"][mask][:, None], model=model, eta=eta)
 
 
-def select_models(r: dict, labels: np.ndarray, names: dict, eta: float = ETA_SKIN) -> list:
-    """Per region: per-vertex TS, per-vertex BP or one uniform TS, by BIC (Eq. 14 residuals)."""
+def pool_by_region(pool_vertex: np.ndarray, labels: np.ndarray, eligible: np.ndarray):
+    """The pooled samples grouped by the region of their vertex, eligible vertices only.
+
+    Returns ``regions`` (sorted unique labels, as ``np.unique(labels)``),
+    ``order`` (indices into the pool) and ``bounds`` (len(regions) + 1,):
+    region ``regions[i]``'s samples are ``order[bounds[i]:bounds[i + 1]]``,
+    in pool order -- the samples ``np.isin(pool_vertex, verts)`` selects for
+    that region's eligible ``verts``, found by one stable sort instead of
+    one search per region.
+    """
+    regions, code = np.unique(labels, return_inverse=True)
+    R = len(regions)
+    code = code.reshape(-1).astype(np.int16 if R < np.iinfo(np.int16).max else np.int64)
+    pool_code = np.where(eligible[pool_vertex], code[pool_vertex], R)   # R: not eligible, sorted last
+    order = np.argsort(pool_code, kind="stable")                       # stable: pool order in a region
+    bounds = np.zeros(R + 2, np.int64)
+    np.cumsum(np.bincount(pool_code, minlength=R + 1), out=bounds[1:])
+    return regions, order[:bounds[R]], bounds[:R + 1]
+
+
+def select_models(r: dict, labels: np.ndarray, names: dict, eta: float = ETA_SKIN,
+                  prepared: UniformSamples | None = None) -> list:
+    """Per region: per-vertex TS, per-vertex BP or one uniform TS, by BIC (Eq. 14 residuals).
+
+    ``prepared`` (:func:`prepare_pool` of ``r``, Torrance-Sparrow at ``eta``) is reused if given.
+    """
     has_bp = bool(np.isfinite(r["bp_rms"]).any())        # Blinn-Phong may be switched off (stages.DEFAULTS)
     both = np.isfinite(r["ts_rms"]) & ((np.isfinite(r["bp_rms"]) & (r["ts_n"] == r["bp_n"])) | (not has_bp))
     pool_v = r["pool_vertex"]
     in_pool = np.zeros(len(both), bool)
     in_pool[pool_v] = True
+    regions, order, bounds = pool_by_region(pool_v, labels, both)
+    pooled = prepared if prepared is not None else prepare_pool(r, eta=eta)
+    grouped = pooled.take(order)                                          # each region one contiguous slice
     choices = []
-    for label in np.unique(labels):
+    for i, label in enumerate(regions):
         verts = np.nonzero((labels == label) & both & in_pool)[0]
         if len(verts) == 0:
             continue
-        mask = np.isin(pool_v, verts)
-        uni = uniform_fit(r, mask, eta=eta)
+        uni = fit_uniform_prepared(grouped, slice(bounds[i], bounds[i + 1]))
         count = int(uni.n_samples)
         cands = [per_lumitexel_candidate("per_vertex_torrance_sparrow", r["ts_rms"][verts], r["ts_n"][verts])]
         if has_bp:
@@ -130,8 +173,9 @@ def face_stage(mesh, store, folder, r: dict, settings: dict, labels: np.ndarray,
     r = specular_pass(store, folder, r, nrm, settings, specular_normals, scheduler)
     timings["specular_pass_s"] = time.perf_counter() - t
     t = time.perf_counter()
-    uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool))
-    choices = select_models(r, labels, names)
+    pooled = prepare_pool(r)                                  # once for the face and every region
+    uniform = fit_uniform_prepared(pooled)
+    choices = select_models(r, labels, names, prepared=pooled)
     fills, filled = fill_declined(r, nrm["avg"])
     model = np.full(len(mesh.vertices), -1, np.int8)
     for label, choice, _ in choices:
