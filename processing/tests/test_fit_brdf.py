@@ -163,3 +163,27 @@ def test_fast_exp_accuracy():
     # degree-12 Taylor on [-0.5, 0] then 7 squarings: < 1e-11 relative (module docstring)
     np.testing.assert_allclose(got, np.exp(-z), rtol=1e-11)
     assert exp_neg(1e6) == pytest.approx(np.exp(-64.0), rel=1e-10) and exp_neg(-3.0) == 1.0
+
+
+def test_uniform_sums_are_the_plain_sums_and_do_not_depend_on_threads():
+    import numba
+
+    from skin_model.fit import kernels
+
+    rng = np.random.default_rng(12)
+    S = 3 * kernels.SUM_BLOCK + 17                             # several blocks and a partial one
+    u, v, q = rng.normal(size=S), rng.random(S), 3.0 * rng.random(S)
+    v[::5] = 0.0                                               # unused samples: u = v = 0
+    u[::5] = 0.0
+    q_min, x = 0.25, np.log(0.4)
+    e = np.exp(-np.exp(-2.0 * x) * np.clip(q - q_min, 0.0, 64.0))   # lam = 1/m^2, exp(-64) floor
+    s_ya, s_aa = kernels.sums_all(kernels.MODEL_TS, u, v, q, q_min, x)
+    # exp_neg is exact to 1e-11 relative; the two summation orders differ by ~S eps
+    assert s_ya == pytest.approx(np.sum(u * e), rel=1e-10) and s_aa == pytest.approx(np.sum(v * e * e), rel=1e-10)
+    before = numba.get_num_threads()
+    try:
+        numba.set_num_threads(1)
+        serial = kernels.sums_all(kernels.MODEL_TS, u, v, q, q_min, x)
+    finally:
+        numba.set_num_threads(before)
+    assert serial == (s_ya, s_aa)                              # fixed blocks, summed in order: bit-equal

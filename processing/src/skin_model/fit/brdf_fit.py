@@ -257,7 +257,7 @@ def fit_uniform_prepared(samples: UniformSamples, rows=slice(None), *, min_sampl
     from scipy.optimize import minimize_scalar  # imported here: scipy.optimize takes ~1 s to import
 
     model, code, x_lo, x_hi = samples.model, samples.code, samples.x_lo, samples.x_hi
-    u, v, q = samples.u[rows], samples.v[rows], samples.q[rows]
+    u, v, q = (np.ascontiguousarray(a[rows]).reshape(-1) for a in (samples.u, samples.v, samples.q))
     used = v > 0.0
     count = int(np.count_nonzero(used))
 

@@ -330,18 +330,37 @@ def prepare_samples(model, n, wi, wo, fs, eta, cos_max, u, v, q):
                     q[i, k] = q_k
 
 
+SUM_BLOCK = 4096
+
+
 @njit(parallel=True, cache=True, fastmath=FAST)
 def sums_all(model, u, v, q, q_min, x):
-    """``(Sya, Saa)`` over all lumitexels (uniform fit), shifted by ``q_min``.
+    """``(Sya, Saa)`` over all samples (uniform fit), shifted by ``q_min``; ``u, v, q`` flat (S,).
 
     Unused samples carry ``u = v = 0`` (and a finite ``q``), so they add nothing.
+    The samples are summed in blocks of :data:`SUM_BLOCK`, each one branch-free
+    inner loop that LLVM vectorises (with :func:`exp_neg`), and the block sums
+    then in order: the result does not depend on the number of threads.
     """
     lam = lam_of(model, x)
+    n = u.shape[0]
+    n_blocks = (n + SUM_BLOCK - 1) // SUM_BLOCK
+    part_ya = np.empty(n_blocks)
+    part_aa = np.empty(n_blocks)
+    for b in prange(n_blocks):
+        lo = b * SUM_BLOCK
+        hi = min(lo + SUM_BLOCK, n)
+        s_ya = 0.0
+        s_aa = 0.0
+        for k in range(lo, hi):
+            e = exp_neg(lam * (q[k] - q_min))
+            s_ya += u[k] * e
+            s_aa += v[k] * e * e
+        part_ya[b] = s_ya
+        part_aa[b] = s_aa
     s_ya = 0.0
     s_aa = 0.0
-    for i in prange(u.shape[0]):
-        for k in range(u.shape[1]):
-            e = exp_neg(lam * (q[i, k] - q_min))
-            s_ya += u[i, k] * e
-            s_aa += v[i, k] * e * e
+    for b in range(n_blocks):
+        s_ya += part_ya[b]
+        s_aa += part_aa[b]
     return s_ya, s_aa
