@@ -131,3 +131,34 @@ def test_exr_bytes_do_not_depend_on_threads(tmp_path):
     finally:
         OpenEXR.set_global_thread_count(before)
     assert (tmp_path / "serial.exr").read_bytes() == (tmp_path / "pool.exr").read_bytes()
+
+
+def _reference_atlas_module():
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location("reference_atlas", Path(__file__).with_name("reference_atlas.py"))
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_atlas_equals_the_numpy_scipy_reference_to_the_bit():
+    reference = _reference_atlas_module()
+    rng = np.random.default_rng(6)
+    sphere = ico_sphere(4)
+    # bumpy spheres: small charts that the relabelling loop merges (1 %) or cannot all merge in its 8 passes (2 %)
+    bumpy, rough = (Mesh(sphere.vertices * (1 + s * rng.standard_normal((len(sphere.vertices), 1))), sphere.faces)
+                    for s in (0.01, 0.02))
+    # open (boundary edges) and with one face doubled (an edge of three faces: no chart joins across it)
+    keep = np.ones(len(sphere.faces), bool)
+    keep[rng.choice(len(keep), 40, replace=False)] = False
+    open_mesh = Mesh(sphere.vertices, np.concatenate([sphere.faces[keep], sphere.faces[:1]]))
+    for mesh in (sphere, bumpy, rough, open_mesh):   # the sphere's axis-aligned normals make exact ties
+        for size in (512, 2048):
+            got = build_atlas(mesh, size=size)
+            uv, chart, n_charts, tpm = reference.build_atlas_reference(mesh, size=size)
+            assert got.n_charts == n_charts and got.texels_per_mm == tpm
+            assert np.array_equal(got.chart, chart) and got.chart.dtype == chart.dtype
+            assert np.array_equal(got.uv, uv)                    # same charts, same uv: not merely close
+    assert build_atlas(rough, size=512).n_charts > build_atlas(bumpy, size=512).n_charts

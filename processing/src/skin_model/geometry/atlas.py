@@ -34,11 +34,10 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import numba
 import numpy as np
-from scipy.sparse import coo_matrix
-from scipy.sparse.csgraph import connected_components
 
-from skin_model.geometry.clean import check_mesh, edge_topology
+from skin_model.geometry.clean import check_mesh
 from skin_model.geometry.mesh import Mesh
 
 AXES = np.array([[1, 0, 0], [-1, 0, 0], [0, 1, 0], [0, -1, 0], [0, 0, 1], [0, 0, -1]], float)
@@ -52,7 +51,7 @@ class Atlas:
     ----------
     uv : ndarray of shape (F, 3, 2), float64
         Texture coordinates in [0, 1] of each face corner.
-    chart : ndarray of shape (F,), int64
+    chart : ndarray of shape (F,), int32
         Chart of each face.
     n_charts : int
     texels_per_mm : float
@@ -69,22 +68,79 @@ class Atlas:
 
 
 def _face_adjacency(faces: np.ndarray, n_vertices: int) -> tuple[np.ndarray, np.ndarray]:
-    """Pairs (f1, f2) of faces sharing an interior edge."""
-    _, fe, count = edge_topology(faces, n_vertices)
-    e = fe.ravel()
-    order = np.argsort(e, kind="stable")
-    e_s = e[order]
-    same = np.nonzero((e_s[1:] == e_s[:-1]) & (count[e_s[1:]] == 2))[0]
-    return order[same] // 3, order[same + 1] // 3
+    """Pairs (f1, f2) of faces sharing an interior edge (an edge of exactly two faces).
+
+    The half-edges ``(min, max)`` of corners (0,1), (1,2), (2,0) are sorted
+    (stably) by their edge key; the two half-edges of an interior edge are
+    neighbours in that order, the lower half-edge index first.
+    """
+    f = np.asarray(faces, np.int64)
+    a, b = f.ravel(), np.roll(f, -1, axis=1).ravel()
+    key = np.minimum(a, b) * np.int64(n_vertices) + np.maximum(a, b)
+    order = np.argsort(key, kind="stable")
+    k_s = key[order]
+    start = np.flatnonzero(np.r_[True, k_s[1:] != k_s[:-1]])          # first half-edge of each edge
+    run = np.diff(np.r_[start, len(k_s)])
+    pair = start[run == 2]
+    return order[pair] // 3, order[pair + 1] // 3
+
+
+@numba.njit(cache=True)
+def _face_normals(v, f, fn) -> None:
+    """``fn = (v1 - v0) x (v2 - v0)`` per face, the products and differences of ``np.cross``."""
+    for i in range(f.shape[0]):
+        p, q, r = f[i, 0], f[i, 1], f[i, 2]
+        a0, a1, a2 = v[q, 0] - v[p, 0], v[q, 1] - v[p, 1], v[q, 2] - v[p, 2]
+        b0, b1, b2 = v[r, 0] - v[p, 0], v[r, 1] - v[p, 1], v[r, 2] - v[p, 2]
+        fn[i, 0] = a1 * b2 - a2 * b1
+        fn[i, 1] = a2 * b0 - a0 * b2
+        fn[i, 2] = a0 * b1 - a1 * b0
+
+
+@numba.njit(cache=True)
+def _find(parent, x):
+    while parent[x] != x:
+        parent[x] = parent[parent[x]]                                  # path halving
+        x = parent[x]
+    return x
+
+
+@numba.njit(cache=True)
+def _components(n, f1, f2, keep) -> np.ndarray:
+    """Connected components of ``n`` faces joined by the pairs ``keep``, numbered as scipy numbers them.
+
+    ``scipy.sparse.csgraph.connected_components`` labels the components in
+    the order of their lowest-numbered node; so does the scan after the
+    union-find here.
+    """
+    parent = np.arange(n)
+    for i in range(f1.shape[0]):
+        if keep[i]:
+            ra, rb = _find(parent, f1[i]), _find(parent, f2[i])
+            if ra != rb:
+                parent[max(ra, rb)] = min(ra, rb)
+    label = np.full(n, -1, np.int64)
+    comp = np.empty(n, np.int32)
+    count = 0
+    for x in range(n):
+        r = _find(parent, x)
+        if label[r] < 0:
+            label[r] = count
+            count += 1
+        comp[x] = label[r]
+    return comp
 
 
 def _charts(normals: np.ndarray, f1, f2, min_faces: int, min_cos: float) -> np.ndarray:
-    label = np.argmax(normals @ AXES.T, axis=1)
     n = len(normals)
+    # normals @ AXES.T without the matrix product: the axes are unit vectors, so the dot
+    # products are exactly +-n_k (the same numbers, hence the same argmax, ties included)
+    dots = np.empty((n, 6))
+    dots[:, 0::2] = normals
+    dots[:, 1::2] = -normals
+    label = np.argmax(dots, axis=1)
     for _ in range(8):
-        same = label[f1] == label[f2]
-        g = coo_matrix((np.ones(int(same.sum())), (f1[same], f2[same])), shape=(n, n))
-        _, comp = connected_components(g, directed=False)
+        comp = _components(n, f1, f2, label[f1] == label[f2])
         small = np.bincount(comp)[comp] < min_faces
         if not small.any():
             break
@@ -99,9 +155,35 @@ def _charts(normals: np.ndarray, f1, f2, min_faces: int, min_cos: float) -> np.n
                 changed = True
         if not changed:
             break
-    same = label[f1] == label[f2]
-    g = coo_matrix((np.ones(int(same.sum())), (f1[same], f2[same])), shape=(n, n))
-    return connected_components(g, directed=False)[1]
+    return _components(n, f1, f2, label[f1] == label[f2])
+
+
+@numba.njit(cache=True)
+def _project(v, f, chart, t1, t2, uv_mm, lo, hi) -> None:
+    """Corners onto their chart's plane, ``(p . t1, -(p . t2))`` mm, and each chart's bounding box."""
+    for i in range(f.shape[0]):
+        c = chart[i]
+        for k in range(3):
+            p = f[i, k]
+            x = v[p, 0] * t1[c, 0] + v[p, 1] * t1[c, 1] + v[p, 2] * t1[c, 2]
+            y = -(v[p, 0] * t2[c, 0] + v[p, 1] * t2[c, 1] + v[p, 2] * t2[c, 2])
+            uv_mm[i, k, 0] = x
+            uv_mm[i, k, 1] = y
+            lo[c, 0] = min(lo[c, 0], x)
+            lo[c, 1] = min(lo[c, 1], y)
+            hi[c, 0] = max(hi[c, 0], x)
+            hi[c, 1] = max(hi[c, 1], y)
+
+
+@numba.njit(cache=True)
+def _place(uv_mm, chart, lo, scale, off, uv) -> None:
+    """``uv = clip((uv_mm - lo) scale + off, 0, 1)`` with each face's chart's box and offset."""
+    for i in range(uv_mm.shape[0]):
+        c = chart[i]
+        for k in range(3):
+            for j in range(2):
+                t = (uv_mm[i, k, j] - lo[c, j]) * scale + off[c, j]
+                uv[i, k, j] = min(max(t, 0.0), 1.0)
 
 
 def _shelf_pack(sizes: np.ndarray, pad: float):
@@ -134,8 +216,9 @@ def build_atlas(mesh: Mesh, size: int = 2048, gutter_px: int = 4, min_chart_face
     min_chart_faces, min_cos : see the module docstring.
     """
     check_mesh(mesh, "the mesh to parameterise")
-    v, f = np.asarray(mesh.vertices, float), np.asarray(mesh.faces, np.int64)
-    fn = np.cross(v[f[:, 1]] - v[f[:, 0]], v[f[:, 2]] - v[f[:, 0]])
+    v, f = np.ascontiguousarray(mesh.vertices, float), np.ascontiguousarray(mesh.faces, np.int64)
+    fn = np.empty((len(f), 3))
+    _face_normals(v, f, fn)
     area2 = np.linalg.norm(fn, axis=1)
     unit = fn / np.where(area2 > 0, area2, 1.0)[:, None]
     f1, f2 = _face_adjacency(f, len(v))
@@ -147,14 +230,11 @@ def build_atlas(mesh: Mesh, size: int = 2048, gutter_px: int = 4, min_chart_face
     t1 = np.cross(helper, axis)
     t1 /= np.linalg.norm(t1, axis=1, keepdims=True)
     t2 = np.cross(axis, t1)
-    corner = v[f]                                                     # (F, 3, 3)
-    a, b = t1[chart][:, None, :], t2[chart][:, None, :]
     # v grows downwards: (t1, -t2) keeps the face's orientation counter-clockwise in the image
-    uv_mm = np.stack([np.sum(corner * a, -1), -np.sum(corner * b, -1)], axis=-1)
-    lo = np.stack([np.full(n_charts, np.inf)] * 2, axis=1)
+    uv_mm = np.empty((len(f), 3, 2))
+    lo = np.full((n_charts, 2), np.inf)
     hi = -lo
-    np.minimum.at(lo, chart, uv_mm.min(axis=1))
-    np.maximum.at(hi, chart, uv_mm.max(axis=1))
+    _project(v, f, chart, t1, t2, uv_mm, lo, hi)
     extent = hi - lo
     pad = (gutter_px + 0.5) / size
     s_lo, s_hi = 0.0, 1.0 / max(float(extent.max()), 1e-12)
@@ -163,5 +243,6 @@ def build_atlas(mesh: Mesh, size: int = 2048, gutter_px: int = 4, min_chart_face
         _, height = _shelf_pack(extent * s, pad)
         s_lo, s_hi = (s, s_hi) if height <= 1.0 else (s_lo, s)
     off, _ = _shelf_pack(extent * s_lo, pad)
-    uv = (uv_mm - lo[chart][:, None, :]) * s_lo + off[chart][:, None, :]
-    return Atlas(np.clip(uv, 0.0, 1.0), chart, n_charts, s_lo * size, size)
+    uv = np.empty_like(uv_mm)
+    _place(uv_mm, chart, lo, s_lo, off, uv)
+    return Atlas(uv, chart, n_charts, s_lo * size, size)
