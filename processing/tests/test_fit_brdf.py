@@ -180,10 +180,13 @@ def test_uniform_sums_are_the_plain_sums_and_do_not_depend_on_threads():
     s_ya, s_aa = kernels.sums_all(kernels.MODEL_TS, u, v, q, q_min, x)
     # exp_neg is exact to 1e-11 relative; the two summation orders differ by ~S eps
     assert s_ya == pytest.approx(np.sum(u * e), rel=1e-10) and s_aa == pytest.approx(np.sum(v * e * e), rel=1e-10)
+    lam = kernels.lam_of(kernels.MODEL_TS, x)
     before = numba.get_num_threads()
     try:
         numba.set_num_threads(1)
-        serial = kernels.sums_all(kernels.MODEL_TS, u, v, q, q_min, x)
+        one_thread = kernels._sums_parallel(u, v, q, q_min, lam)
     finally:
         numba.set_num_threads(before)
-    assert serial == (s_ya, s_aa)                              # fixed blocks, summed in order: bit-equal
+    # fixed blocks, summed in order: bit-equal on one thread, on all, and in the serial kernel
+    assert one_thread == kernels._sums_parallel(u, v, q, q_min, lam) == (s_ya, s_aa)
+    assert kernels._sums_serial(u, v, q, q_min, lam) == (s_ya, s_aa)

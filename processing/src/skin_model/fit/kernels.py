@@ -331,36 +331,66 @@ def prepare_samples(model, n, wi, wo, fs, eta, cos_max, u, v, q):
 
 
 SUM_BLOCK = 4096
+# below this many samples the sums run on one thread: a parallel region per call (a uniform fit
+# makes ~17 calls) costs more than it saves on a region's few 1e5 samples, and on a loaded machine
+# each one can wait a scheduler time slice for a descheduled worker thread
+PARALLEL_MIN_SAMPLES = 1 << 22
 
 
-@njit(parallel=True, cache=True, fastmath=FAST)
+@njit(cache=True, fastmath=FAST)
+def _block_sums(u, v, q, q_min, lam, b):
+    """``(Sya, Saa)`` of block ``b``: one branch-free loop that LLVM vectorises (with :func:`exp_neg`)."""
+    lo = b * SUM_BLOCK
+    hi = min(lo + SUM_BLOCK, u.shape[0])
+    s_ya = 0.0
+    s_aa = 0.0
+    for k in range(lo, hi):
+        e = exp_neg(lam * (q[k] - q_min))
+        s_ya += u[k] * e
+        s_aa += v[k] * e * e
+    return s_ya, s_aa
+
+
+@njit(cache=True)
+def _in_order(part_ya, part_aa):
+    """The block sums added in block order (no fast-math: no reassociation)."""
+    s_ya = 0.0
+    s_aa = 0.0
+    for b in range(part_ya.shape[0]):
+        s_ya += part_ya[b]
+        s_aa += part_aa[b]
+    return s_ya, s_aa
+
+
+@njit(parallel=True, cache=True)
+def _sums_parallel(u, v, q, q_min, lam):
+    n_blocks = (u.shape[0] + SUM_BLOCK - 1) // SUM_BLOCK
+    part_ya = np.empty(n_blocks)
+    part_aa = np.empty(n_blocks)
+    for b in prange(n_blocks):
+        part_ya[b], part_aa[b] = _block_sums(u, v, q, q_min, lam, b)
+    return _in_order(part_ya, part_aa)
+
+
+@njit(cache=True)
+def _sums_serial(u, v, q, q_min, lam):
+    n_blocks = (u.shape[0] + SUM_BLOCK - 1) // SUM_BLOCK
+    part_ya = np.empty(n_blocks)
+    part_aa = np.empty(n_blocks)
+    for b in range(n_blocks):
+        part_ya[b], part_aa[b] = _block_sums(u, v, q, q_min, lam, b)
+    return _in_order(part_ya, part_aa)
+
+
 def sums_all(model, u, v, q, q_min, x):
     """``(Sya, Saa)`` over all samples (uniform fit), shifted by ``q_min``; ``u, v, q`` flat (S,).
 
     Unused samples carry ``u = v = 0`` (and a finite ``q``), so they add nothing.
-    The samples are summed in blocks of :data:`SUM_BLOCK`, each one branch-free
-    inner loop that LLVM vectorises (with :func:`exp_neg`), and the block sums
-    then in order: the result does not depend on the number of threads.
+    The samples are summed in blocks of :data:`SUM_BLOCK` and the block sums
+    then in order, on one thread below :data:`PARALLEL_MIN_SAMPLES` and in
+    parallel above: the same blocks either way, so the result depends neither
+    on the number of threads nor on the size threshold.
     """
     lam = lam_of(model, x)
-    n = u.shape[0]
-    n_blocks = (n + SUM_BLOCK - 1) // SUM_BLOCK
-    part_ya = np.empty(n_blocks)
-    part_aa = np.empty(n_blocks)
-    for b in prange(n_blocks):
-        lo = b * SUM_BLOCK
-        hi = min(lo + SUM_BLOCK, n)
-        s_ya = 0.0
-        s_aa = 0.0
-        for k in range(lo, hi):
-            e = exp_neg(lam * (q[k] - q_min))
-            s_ya += u[k] * e
-            s_aa += v[k] * e * e
-        part_ya[b] = s_ya
-        part_aa[b] = s_aa
-    s_ya = 0.0
-    s_aa = 0.0
-    for b in range(n_blocks):
-        s_ya += part_ya[b]
-        s_aa += part_aa[b]
-    return s_ya, s_aa
+    kernel = _sums_parallel if u.shape[0] >= PARALLEL_MIN_SAMPLES else _sums_serial
+    return kernel(u, v, q, float(q_min), lam)
