@@ -23,44 +23,81 @@ import numba
 import numpy as np
 
 
+# levels with fewer texels run on one thread: the pyramid's top levels are a few thousand texels,
+# less work than starting a parallel region (and, on a loaded machine, waiting for its threads)
+PARALLEL_MIN_TEXELS = 1 << 16
+
+
+@numba.njit(cache=True)
+def _pull_row(values, weights, out_v, out_w, i) -> None:
+    """Row ``i`` of a pull level: 2x2 weight-normalised means, weights ``min(1, sum w)``."""
+    h, w, c = values.shape
+    for j in range(out_w.shape[1]):
+        s_w = 0.0
+        for di in range(2):
+            for dj in range(2):
+                y, x = 2 * i + di, 2 * j + dj
+                if y < h and x < w and weights[y, x] > 0:
+                    s_w += weights[y, x]
+                    for k in range(c):
+                        out_v[i, j, k] += weights[y, x] * values[y, x, k]
+        if s_w > 0:
+            for k in range(c):
+                out_v[i, j, k] /= s_w
+        out_w[i, j] = min(s_w, 1.0)
+
+
 @numba.njit(cache=True, parallel=True)
+def _pull_parallel(values, weights, out_v, out_w) -> None:
+    for i in numba.prange(out_w.shape[0]):
+        _pull_row(values, weights, out_v, out_w, i)
+
+
+@numba.njit(cache=True)
+def _pull_serial(values, weights, out_v, out_w) -> None:
+    for i in range(out_w.shape[0]):
+        _pull_row(values, weights, out_v, out_w, i)
+
+
 def _pull(values: np.ndarray, weights: np.ndarray):
     """One pull level: 2x2 weight-normalised means (H/2, W/2, C), weights ``min(1, sum w)``."""
     h, w, c = values.shape
-    ho, wo = (h + 1) // 2, (w + 1) // 2
-    out_v = np.zeros((ho, wo, c), values.dtype)
-    out_w = np.zeros((ho, wo), weights.dtype)
-    for i in numba.prange(ho):
-        for j in range(wo):
-            s_w = 0.0
-            for di in range(2):
-                for dj in range(2):
-                    y, x = 2 * i + di, 2 * j + dj
-                    if y < h and x < w and weights[y, x] > 0:
-                        s_w += weights[y, x]
-                        for k in range(c):
-                            out_v[i, j, k] += weights[y, x] * values[y, x, k]
-            if s_w > 0:
-                for k in range(c):
-                    out_v[i, j, k] /= s_w
-            out_w[i, j] = min(s_w, 1.0)
+    out_v = np.zeros(((h + 1) // 2, (w + 1) // 2, c), values.dtype)
+    out_w = np.zeros(out_v.shape[:2], weights.dtype)
+    (_pull_parallel if h * w >= PARALLEL_MIN_TEXELS else _pull_serial)(values, weights, out_v, out_w)
     return out_v, out_w
 
 
+@numba.njit(cache=True)
+def _push_row(values, weights, coarse, out, i) -> None:
+    """Row ``i`` of a push level: ``v = w v + (1 - w) v_coarse`` with the coarse parent of each texel."""
+    for j in range(values.shape[1]):
+        a = weights[i, j]
+        for k in range(values.shape[2]):
+            up = coarse[i // 2, j // 2, k]
+            out[i, j, k] = up if a <= 0.0 else a * values[i, j, k] + (1.0 - a) * up
+
+
 @numba.njit(cache=True, parallel=True)
+def _push_parallel(values, weights, coarse, out) -> None:
+    for i in numba.prange(values.shape[0]):
+        _push_row(values, weights, coarse, out, i)
+
+
+@numba.njit(cache=True)
+def _push_serial(values, weights, coarse, out) -> None:
+    for i in range(values.shape[0]):
+        _push_row(values, weights, coarse, out, i)
+
+
 def _push(values: np.ndarray, weights: np.ndarray, coarse: np.ndarray, out: np.ndarray) -> None:
     """One push level into ``out``: ``v = w v + (1 - w) v_coarse`` with the coarse parent of each texel.
 
     ``out`` may be ``values`` itself (each texel is read before it is
     written) or a float32 map (the float64 value rounded once, as ``astype``).
     """
-    h, w, c = values.shape
-    for i in numba.prange(h):
-        for j in range(w):
-            a = weights[i, j]
-            for k in range(c):
-                up = coarse[i // 2, j // 2, k]
-                out[i, j, k] = up if a <= 0.0 else a * values[i, j, k] + (1.0 - a) * up
+    h, w = weights.shape
+    (_push_parallel if h * w >= PARALLEL_MIN_TEXELS else _push_serial)(values, weights, coarse, out)
 
 
 def push_pull(values: np.ndarray, weights: np.ndarray) -> np.ndarray:
