@@ -27,7 +27,10 @@ system CPU seconds over the same call (all threads).  With ``--peer-src`` (anoth
 runs the peer and this tree back to back and the report gives the ratio of
 medians, whether both wrote the same EXR bytes and ``atlas.npz`` arrays
 and chose the same models on the same sample counts, and the largest
-relative difference of their uniform lobes (``rho_s``, ``m``, rms).  The last line printed is a JSON
+relative difference of their uniform lobes (``rho_s``, ``m``, rms).
+``--bake-channels`` (default 51, ``dome process``'s widest group) adds, per
+tree, one process that bakes that many random channels as one group and
+reports its peak RSS (``ru_maxrss``) and time.  The last line printed is a JSON
 object.
 """
 
@@ -135,11 +138,33 @@ def worker(folder: Path, out: Path) -> dict:
             "choices": [c.as_dict() for _, c, _ in choices]}
 
 
-def run_worker(folder: Path, out: Path, src: str | None) -> dict:
+def bake_worker(folder: Path, channels: int) -> dict:
+    """One process: the peak RSS and time of baking ``channels`` random per-vertex channels as one group."""
+    import resource
+
+    from skin_model.geometry.atlas import build_atlas
+    from skin_model.geometry.mesh import Mesh
+    from skin_model.maps.bake import bake_vertex_values, rasterize_atlas
+
+    with open(folder / "inputs.pkl", "rb") as f:
+        d = pickle.load(f)
+    mesh = Mesh(d["vertices"], d["faces"])
+    del d
+    raster = rasterize_atlas(build_atlas(mesh, size=2048))
+    values = np.random.default_rng(0).random((len(mesh.vertices), channels))
+    before = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20
+    t = time.perf_counter()
+    bake_vertex_values(mesh.faces, raster, values)
+    return {"channels": channels, "bake_s": time.perf_counter() - t, "peak_rss_gib_before": before,
+            "peak_rss_gib": resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 2**20}
+
+
+def run_worker(folder: Path, out: Path, src: str | None, bake_channels: int = 0) -> dict:
     env = dict(os.environ)
     if src:
         env["PYTHONPATH"] = os.pathsep.join([src] + [p for p in [env.get("PYTHONPATH")] if p])
-    res = subprocess.run([sys.executable, str(HERE), "--worker", str(folder), str(out)], env=env,
+    mode = ["--bake-worker", str(bake_channels)] if bake_channels else []
+    res = subprocess.run([sys.executable, str(HERE), "--worker", str(folder), str(out)] + mode, env=env,
                          capture_output=True, text=True, check=True)
     return json.loads(res.stdout.strip().splitlines()[-1])
 
@@ -156,10 +181,16 @@ def main() -> dict:
     ap.add_argument("--vertices", type=int, default=100_000)
     ap.add_argument("--rounds", type=int, default=3, help="measured rounds (each: peer, then this tree)")
     ap.add_argument("--peer-src", help="another tree's processing/src to time against (PYTHONPATH first)")
+    ap.add_argument("--bake-channels", type=int, default=51,
+                    help="also bake one group of this many random channels per tree, in its own process, for "
+                         "its peak RSS (51: dome process's micro_normals group at 16 cameras; 0: skip)")
     ap.add_argument("--worker", nargs=2, help=argparse.SUPPRESS)
+    ap.add_argument("--bake-worker", type=int, default=0, help=argparse.SUPPRESS)
     args = ap.parse_args()
     if args.worker:
-        print(json.dumps(worker(Path(args.worker[0]), Path(args.worker[1]))))
+        folder = Path(args.worker[0])
+        out = bake_worker(folder, args.bake_worker) if args.bake_worker else worker(folder, Path(args.worker[1]))
+        print(json.dumps(out))
         return {}
     trees = {"this": None} if not args.peer_src else {"peer": str(Path(args.peer_src).resolve()), "this": None}
     with tempfile.TemporaryDirectory(prefix="face_wide_") as tmp:
@@ -175,11 +206,15 @@ def main() -> dict:
                 runs[name].append(run_worker(folder, folder / f"{name}_{k}", src))
                 print(f"round {k} {name}: " + ", ".join(f"{key} {v:.2f}" for key, v in runs[name][-1]["times"].items()),
                       file=sys.stderr)
+        if args.bake_channels:
+            result_bake = {name: run_worker(folder, folder, src, args.bake_channels) for name, src in trees.items()}
+            print("bake: " + "; ".join(f"{n} {b['peak_rss_gib']:.2f} GiB, {b['bake_s']:.2f} s"
+                                       for n, b in result_bake.items()), file=sys.stderr)
         med = {name: {key: float(np.median([r["times"][key] for r in rs])) for key in rs[0]["times"]}
                for name, rs in runs.items()}
         result = {"vertices": args.vertices, "rounds": args.rounds, "load_average": os.getloadavg(),
                   "median_s": med, "skin_model": {name: rs[0]["skin_model"] for name, rs in runs.items()},
-                  "pool_samples": None}
+                  "pool_samples": None, "bake": result_bake if args.bake_channels else None}
         with open(folder / "inputs.pkl", "rb") as f:
             result["pool_samples"] = int(len(pickle.load(f)["pool"]["pool_fs"]))
         if args.peer_src:
