@@ -81,6 +81,10 @@ def test_a_prepared_slice_fits_exactly_as_the_subset_alone():
     assert _fit_fields(uniform_fit(r, everything, prepared=prepared)) == _fit_fields(whole)
     some = np.arange(len(everything)) % 3 == 0
     assert _fit_fields(uniform_fit(r, some, prepared=prepared)) == _fit_fields(uniform_fit(r, some))
+    rows = np.nonzero(some)[0]                                  # an index array selects the same samples
+    assert _fit_fields(uniform_fit(r, rows, prepared=prepared)) == _fit_fields(uniform_fit(r, some))
+    with pytest.raises(ValueError, match="pool has"):
+        uniform_fit(r, everything[:-1])
     few = fit_uniform_prepared(prepared, slice(0, 5))
     assert few.status == 1 and 0 < few.n_samples <= 5            # TOO_FEW_SAMPLES (of weight > 0)
     assert _fit_fields(few)[3:] == _fit_fields(fit_brdf_uniform(r["pool_n"][:5], r["pool_wi"][:5, None],

@@ -53,10 +53,15 @@ def uniform_fit(pool: dict, mask: np.ndarray, model: str = "torrance_sparrow", e
 
     ``prepared`` (:func:`prepare_pool` of ``pool``, same model and eta) skips the preparation.
     """
-    mask = np.asarray(mask, bool)
+    mask = np.asarray(mask)
+    P = len(pool["pool_fs"])
+    if mask.dtype == bool and mask.shape != (P,):
+        raise ValueError(f"mask has shape {mask.shape}; the pool has {P} samples")
+    whole = mask.dtype == bool and bool(mask.all())
     if prepared is not None:
-        return fit_uniform_prepared(prepared if mask.all() else prepared.take(np.nonzero(mask)[0]))
-    if mask.all():                                         # the whole pool: no masked copies
+        return fit_uniform_prepared(prepared if whole else prepared.take(np.nonzero(mask)[0] if mask.dtype == bool
+                                                                         else mask))
+    if whole:                                              # the whole pool: no masked copies
         return fit_brdf_uniform(pool["pool_n"], pool["pool_wi"][:, None], pool["pool_wo"][:, None],
                                 pool["pool_fs"][:, None], model=model, eta=eta)
     n = np.ascontiguousarray(pool["pool_n"][mask])
