@@ -52,7 +52,7 @@ from skin_model.geometry.subdivide import subdivide_to
 from skin_model.fit import FitStatus
 from skin_model.maps.face_maps import write_face_maps
 from skin_model.pipeline.chunks import LumitexelStore
-from skin_model.pipeline.face_stage import SPECULAR_NORMALS, specular_pass
+from skin_model.pipeline.face_stage import SPECULAR_NORMALS, prepare_pool, specular_pass
 from skin_model.pipeline.process import _normals, select_models, uniform_fit
 from skin_model.pipeline.scaleout import map_chunks
 from skin_model.pipeline.stages import DEFAULTS
@@ -216,8 +216,9 @@ def main() -> dict:
     r = specular_pass(store, args.out, r, nrm, settings, args.specular_normals)   # as face_stage: before
     times["specular_pass_s"] = time.perf_counter() - t                          # the uniform fit and choice
     t = time.perf_counter()
-    uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool))
-    choices = select_models(r, labels, REGION_NAMES)
+    pooled = prepare_pool(r)                                                    # as face_stage: once
+    uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool), prepared=pooled)
+    choices = select_models(r, labels, REGION_NAMES, prepared=pooled)
     times["uniform_and_selection_s"] = time.perf_counter() - t
     t = time.perf_counter()
     ok = (r["ts_status"] == FitStatus.FITTED) & (r["ts_rho_s"] <= 9.8)
