@@ -135,7 +135,7 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict, lu
         :data:`skin_model.pipeline.stages.DEFAULTS` overrides, plus
         ``normals_path`` (from :func:`write_pass_normals`).
     lumitexels : RaggedLumitexels, optional
-        The chunk's lumitexels, already read (:func:`skin_model.pipeline.scaleout.map_chunks` reads ahead);
+        The chunk's lumitexels, already read (:func:`skin_model.pipeline.scaleout.map_chunks` reads them);
         their ``fr`` is overwritten with the corrected samples.
 
     Returns

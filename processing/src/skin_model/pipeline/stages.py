@@ -160,7 +160,7 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     settings : dict, optional
         Overrides of :data:`DEFAULTS`.
     lumitexels : RaggedLumitexels, optional
-        The chunk's lumitexels, already read (:func:`skin_model.pipeline.scaleout.map_chunks` reads ahead).
+        The chunk's lumitexels, already read (:func:`skin_model.pipeline.scaleout.map_chunks` reads them).
 
     Returns
     -------
