@@ -165,7 +165,13 @@ def test_sixteen_cameras_opened_by_address_deliver_every_frame(report):
     for name, frames in report["sixteen"].items():
         assert [f["id"] for f in frames] == list(range(N_EVENTS)), name
         ticks = [f["tick"] for f in frames]
-        assert all(b > a for a, b in zip(ticks, ticks[1:])), (name, ticks)
+        # The fake stamps a frame from its clock; on a loaded machine (CI, 2026-12-18) one of 16 fakes
+        # sent its first 4 frames with timestamp 0 (unstamped), the rest stamped.  The backend must pass
+        # the device's time through: unstamped frames only before the first stamped one, stamped ones
+        # strictly increasing, the last stamped.  (Frame matching flags an unstamped frame's offset.)
+        stamped = [t for t in ticks if t != 0]
+        assert ticks[len(ticks) - len(stamped):] == stamped and stamped, (name, ticks)
+        assert all(b > a for a, b in zip(stamped, stamped[1:])), (name, ticks)
         assert [f["status"] for f in frames] == ["ok"] * N_EVENTS, (name, frames)
         assert [f["exposure_us"] for f in frames] == report["planned_us"]   # read back after setting
         assert {tuple(f["shape"]) for f in frames} == {(48, 64)} and frames[0]["dtype"] == "uint16"
