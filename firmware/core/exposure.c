@@ -76,6 +76,12 @@ void exposure_edge(uint64_t tick, uint16_t lines, int high)
         int was_high = (levels & bit) != 0;
         levels = high ? (uint16_t)(levels | bit) : (uint16_t)(levels & ~bit);
         struct window *w = &win[i];
+        /* An edge stamped at or after its window's close is past the
+         * step, even if the main loop has not polled the close yet (an
+         * ISR ring drained late): the window closes first, as it would
+         * have on time, and the edge belongs to no window. */
+        if (w->state != W_IDLE && tick >= w->close_tick)
+            close_window(i);
         if (was_high == high || w->state == W_IDLE || tick < w->arm_tick)
             continue;
         if (w->state == W_ARMED && high) {

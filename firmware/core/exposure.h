@@ -8,7 +8,8 @@
  * Edges arrive with the tick they happened at (timer capture or an ISR
  * timestamp on hardware, the native port's FIFO or its trigger echo), so
  * they may be fed some time after the fact; an edge before a window
- * opened belongs to an earlier frame and only updates the line level. */
+ * opened belongs to an earlier frame and only updates the line level,
+ * and one at or after its close closes the window first. */
 #ifndef FACEDOME_EXPOSURE_H
 #define FACEDOME_EXPOSURE_H
 

@@ -123,12 +123,38 @@ static void edges_outside_a_window_are_ignored(void **state)
     assert_int_equal(fake_count_msgs(MSG_EXPOSURE_REPORT), 0);
 }
 
+static void an_edge_past_the_close_closes_the_window_first(void **state)
+{
+    (void)state;
+    run_steps(1, 0x0003);
+    fake_run_until(RISE);
+    fw_exposure_edge(RISE + 10, 0x0003, 1);
+    /* The main loop is late: nothing has polled the step's close at
+     * START + PERIOD when two falls come in, one stamped before the close
+     * (a real end) and one after it (the exposure outlived the step). */
+    fake_now = START + PERIOD + 500;
+    fw_exposure_edge(START + PERIOD - 100, 0x0001, 0);
+    fw_exposure_edge(START + PERIOD + 200, 0x0002, 0);
+    assert_int_equal(fake_count_msgs(MSG_EXPOSURE_REPORT), 2);
+    struct rep a = nth(0), b = nth(1);
+    assert_int_equal(a.line, 0);
+    assert_int_equal(a.flags, 0);
+    assert_int_equal(a.end, START + PERIOD - 100);
+    assert_int_equal(b.line, 1);
+    assert_int_equal(b.flags, EXPOSURE_FLAG_NO_END);
+    assert_int_equal(b.start, RISE + 10);
+    assert_int_equal(b.end, 0);
+    fake_run_until(START + 2 * PERIOD);
+    assert_int_equal(fake_count_msgs(MSG_EXPOSURE_REPORT), 2);   /* one report each */
+}
+
 int main(void)
 {
     const struct CMUnitTest tests[] = {
         cmocka_unit_test_setup(edges_are_reported_with_their_ticks, setup),
         cmocka_unit_test_setup(missing_exposure_is_flagged_at_step_end, setup),
         cmocka_unit_test_setup(edges_outside_a_window_are_ignored, setup),
+        cmocka_unit_test_setup(an_edge_past_the_close_closes_the_window_first, setup),
     };
     return cmocka_run_group_tests(tests, NULL, NULL);
 }

@@ -7,6 +7,8 @@
 #include <sys/stat.h>
 #include <unistd.h>
 
+#include "fw.h"
+#include "hal.h"
 #include "hal_native.h"
 
 static char line[32];
@@ -31,12 +33,22 @@ int exposure_in_open(const char *path)
 static void parse(void)
 {
     unsigned ln, level;
+    unsigned long long tick;
     char extra;
     line[n_line] = '\0';
-    if (sscanf(line, "%u %u %c", &ln, &level, &extra) == 2 && level <= 1)
-        hal_native_exposure_in(ln, (int)level);
-    else if (n_line)
-        fprintf(stderr, "facedome-fw: exposure input ignored: '%s' (want '<line> <1|0>')\n", line);
+    int n = sscanf(line, "%u %u %llu %c", &ln, &level, &tick, &extra);
+    if (n == 2 && level <= 1) {
+        /* Stamped on reading: the events due by now happened before it. */
+        fw_poll();
+        hal_native_exposure_in(ln, (int)level, hal_ticks());
+    } else if (n == 3 && level <= 1) {
+        /* Stamped by the writer, as a timer capture would: an edge fed
+         * late keeps its tick, one claimed in the future counts now. */
+        uint64_t now = hal_ticks();
+        hal_native_exposure_in(ln, (int)level, tick < now ? (uint64_t)tick : now);
+    } else if (n_line) {
+        fprintf(stderr, "facedome-fw: exposure input ignored: '%s' (want '<line> <1|0> [tick]')\n", line);
+    }
 }
 
 void exposure_in_feed(const uint8_t *data, size_t n)

@@ -112,14 +112,13 @@ void hal_native_drain_echo(void)
     echo_n = 0;
 }
 
-void hal_native_exposure_in(unsigned line, int high)
+void hal_native_exposure_in(unsigned line, int high, uint64_t tick)
 {
     if (line >= FW_N_EXPOSURE_LINES)
         return;
-    uint64_t now = hal_ticks();
     hal_native_mark_driven((uint16_t)(1u << line));
-    trace("%" PRIu64 " EXP %u %u\n", now, line, high ? 1u : 0u);
-    fw_exposure_edge(now, (uint16_t)(1u << line), high);
+    trace("%" PRIu64 " EXP %u %u\n", tick, line, high ? 1u : 0u);
+    fw_exposure_edge(tick, (uint16_t)(1u << line), high);
 }
 
 static void write_fd(int fd, const uint8_t *data, size_t n)

@@ -26,8 +26,8 @@ void hal_native_slcan_fd(int fd);
 void hal_native_mark_driven(uint16_t lines);
 /* Delivers the echoed trigger edges to the core (after each fw_poll). */
 void hal_native_drain_echo(void);
-/* An exposure edge from outside, at the current tick, traced as EXP. */
-void hal_native_exposure_in(unsigned line, int high);
+/* An exposure edge from outside, at `tick` (at most now), traced as EXP. */
+void hal_native_exposure_in(unsigned line, int high, uint64_t tick);
 void hal_native_set_leak(uint16_t leak_permille);
 
 #endif

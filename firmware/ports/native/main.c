@@ -30,7 +30,8 @@
 
 #define LEAK_AT_PERMILLE 500u
 
-enum { FD_LINK, FD_SLCAN, FD_EXPOSURE, N_FDS };
+/* The exposure FIFO is read first of the three (see run_loop). */
+enum { FD_EXPOSURE, FD_LINK, FD_SLCAN, N_FDS };
 
 static volatile sig_atomic_t stop_requested;
 static uint64_t leak_tick = FW_NO_DEADLINE;
@@ -107,8 +108,14 @@ static void run_loop(struct pollfd *pfd, const sigset_t *waitmask)
             ssize_t n = read(pfd[i].fd, buf, sizeof(buf));
             if (n <= 0)
                 continue;
-            fw_poll();  /* due events first, then the input */
-            hal_native_drain_echo();
+            if (i != FD_EXPOSURE) {
+                fw_poll();  /* due events first, then the input */
+                hal_native_drain_echo();
+            }
+            /* Exposure edges say when they happened (exposure_in.h), so
+             * they come before whatever fell due since, the link's input
+             * included: a close polled first would miss a fall that came
+             * in time. */
             if (i == FD_LINK) {
                 hal_native_route(LINK_PTY);
                 fw_rx(hal_native_real_us(), buf, (size_t)n);
