@@ -6,8 +6,9 @@ map.  By default the map runs in this process, one chunk per core at a time
 (each on one thread: see :func:`_in_process`); with ``scheduler="tcp://host:port"``
 the chunks are submitted to that ``distributed`` scheduler and its workers
 read the store themselves (the store path must be visible to them: a shared
-file system, or the same machine).  Results come back in chunk order, so
-the two give identical arrays.
+file system, or the same machine).  Each chunk's results go into the
+face-sized arrays at the chunk's own rows (:class:`~skin_model.pipeline.stages.ChunkMerge`),
+in whatever order chunks finish, so the two give identical arrays.
 
 References
 ----------

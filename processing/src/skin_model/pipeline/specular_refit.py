@@ -56,7 +56,7 @@ from numba import njit, prange
 from skin_model.pipeline.chunks import LumitexelStore
 from skin_model.pipeline.stages import DEFAULTS, lobe_stage
 
-MIN_COS = 1e-3          # a sample at more than ~89.9 degrees to the corrected normal is dropped
+MIN_COS = 1e-3          # a sample at more than ~89.9 degrees to the corrected normal is set aside (NaN)
 
 
 def write_pass_normals(path, diffuse: np.ndarray, chunk_vertices: int) -> str:
