@@ -48,6 +48,7 @@ def _collect(cameras: dict, n_events: int, timeout_s: float = 3.0) -> dict:
                                   "exposure_us": frame.exposure_us, "status": frame.status.value,
                                   "shape": list(frame.data.shape), "dtype": str(frame.data.dtype),
                                   "raw_id": frame.meta.get("raw_frame_id"),
+                                  "system_ns": frame.meta.get("system_timestamp_ns"),
                                   "bayer": frame.meta.get("bayer_pattern", ""),
                                   "buffer_status": frame.meta.get("buffer_status"),
                                   "reason": frame.meta.get("reason")})
@@ -82,6 +83,7 @@ def _inner() -> dict:
     out["sixteen"] = _collect(cams, N_EVENTS)
     out["sixteen_s"] = time.monotonic() - t0
     out["planned_us"] = list(exposures)
+    out["unfilled_buffers"] = {n: c.unfilled_buffers for n, c in cams.items() if c.unfilled_buffers}
     for cam in cams.values():
         cam.disarm()
     edge = cams["cam01"]
@@ -156,6 +158,7 @@ def report() -> dict:
     out = json.loads(run.stdout.strip().splitlines()[-1])
     out["total_s"] = time.monotonic() - t0
     print(f"aravis netns timings: {json.dumps({k: round(v, 2) for k, v in out.items() if k.endswith('_s')})}")
+    print(f"aravis unfilled buffers handed back: {json.dumps(out['unfilled_buffers'])}")
     return out
 
 
@@ -165,14 +168,12 @@ def test_sixteen_cameras_opened_by_address_deliver_every_frame(report):
     for name, frames in report["sixteen"].items():
         assert [f["id"] for f in frames] == list(range(N_EVENTS)), name
         ticks = [f["tick"] for f in frames]
-        # The fake stamps a frame from its clock; on a loaded machine (CI, 2026-12-18) one of 16 fakes
-        # sent its first 4 frames with timestamp 0 (unstamped), the rest stamped.  The backend must pass
-        # the device's time through: unstamped frames only before the first stamped one, stamped ones
-        # strictly increasing, the last stamped.  (Frame matching flags an unstamped frame's offset.)
-        stamped = [t for t in ticks if t != 0]
-        assert ticks[len(ticks) - len(stamped):] == stamped and stamped, (name, ticks)
-        assert all(b > a for a, b in zip(stamped, stamped[1:])), (name, ticks)
-        assert [f["status"] for f in frames] == ["ok"] * N_EVENTS, (name, frames)
+        # Every frame carries the fake's clock, strictly increasing.  On a loaded host Aravis once handed
+        # back four unfilled buffers (CLEARED, raw id 0, timestamp 0) ahead of the first frame; the
+        # backend puts those back instead of numbering them as frames 0-3 (they were, in CI and here).
+        assert all(t > 0 for t in ticks) and all(b > a for a, b in zip(ticks, ticks[1:])), \
+            f"{name}: {json.dumps(frames)}"
+        assert [f["status"] for f in frames] == ["ok"] * N_EVENTS, f"{name}: {json.dumps(frames)}"
         assert [f["exposure_us"] for f in frames] == report["planned_us"]   # read back after setting
         assert {tuple(f["shape"]) for f in frames} == {(48, 64)} and frames[0]["dtype"] == "uint16"
     info = report["infos"]["cam00"]

@@ -12,7 +12,8 @@ into a :class:`Frame` with the camera's block id (from 0 at arm, see
 :mod:`dome_host.devices.frame_sequence`) and the camera's timestamp, and hands
 back a placeholder for every block id the transport skipped.  A buffer that
 failed (``ArvBufferStatus``) comes back with status INCOMPLETE or CORRUPT,
-never dropped.
+never dropped.  A buffer Aravis hands back unfilled (``CLEARED``) was never
+a frame and is put back in the pool, counted in ``unfilled_buffers``.
 
 Time: Aravis gives the device timestamp in ns; ``Frame.device_tick`` is it in
 us (the controller's tick unit), the ns value is in ``meta["timestamp_ns"]``.
@@ -84,6 +85,7 @@ class AravisCamera:
         self._trigger: TriggerInfo | None = None
         self._applied_us: dict[int, int] = {}
         self._n_software_triggers = 0
+        self.unfilled_buffers = 0          # buffers Aravis handed back never filled (CLEARED)
 
     # -- opening ----------------------------------------------------------------------------
 
@@ -251,6 +253,15 @@ class AravisCamera:
             if buf is None:
                 continue
             status = buf.get_status()
+            if status == Aravis.BufferStatus.CLEARED:
+                # Aravis 0.8 (arvgvstream.c, _find_frame_data) pops a buffer for a packet that
+                # starts no frame it can size (seen on a loaded host: four at the start of a
+                # stream, raw id 0, never written) and hands it back untouched.  It is not a
+                # frame: counting it would shift every later frame's index.  A real frame lost
+                # so shows up as a skip in the next block id (lost_frame above).
+                self.unfilled_buffers += 1
+                stream.push_buffer(buf)
+                continue
             raw_id = int(buf.get_frame_id())
             step = tracker.step(raw_id if raw_id else None)
             for lost_id in step.lost_ids:
