@@ -27,10 +27,10 @@ from dome_formats.ledger import session_state
 from dome_host.catalog import Catalog
 from dome_host.session.job import CaptureJob, CaptureRequest
 from dome_host.daemon.server import free_port
-from dome_host.errors import EXIT_STORE, HardwareError, StoreError
+from dome_host.errors import EXIT_STORE, DomeError, HardwareError, StoreError
 from dome_host.mcu.link import McuLink
 from dome_host.protocol.states import NO_LED, ControllerState
-from dome_host.session.capture import ControllerReset
+from dome_host.session.capture import ControllerReset, _check_controller
 from dome_host.session.validate import validate_session
 from dome_host.store.session_store import SessionWriter, read_ledger
 
@@ -233,6 +233,32 @@ def test_a_controller_reset_is_shown_with_its_cause(tmp_path):
         _, summary = run_job(tmp_path, sim, resume=str(only_session(tmp_path)))
     assert summary["status"] == "complete"
     assert_complete(only_session(tmp_path))
+
+
+def test_a_latched_shutdown_mid_session_is_shown_with_its_reason(tmp_path):
+    fresh_calibration(tmp_path)
+    with rigs.sim_rig({"n_leds": 30, "n_cameras": 2, "noise": False}) as sim:
+        handle = SimpleNamespace(link=sim.link, identity=sim.identity, cameras=sim.cameras,
+                                 trigger_lines=sim.trigger_lines, led_channels=sim.led_channels)
+        stopped = []
+
+        def stop_after_some(job):
+            if job.state["frames_done"] >= 10 and not stopped:
+                stopped.append(True)
+                sim.link.emergency_stop()      # as a second program on the link would
+
+        job = CaptureJob(tmp_path, CaptureRequest(subject="S0001", frame_period_us=PERIOD_US),
+                         on_update=stop_after_some)
+        with pytest.raises(DomeError) as caught:
+            job.run(handle)
+        # The operator is told which latch stopped it, not only that the sequencer stopped.
+        assert "host_request" in caught.value.message, caught.value.message
+        assert "keeps its" in caught.value.message
+        # The same when the latch is found by polling the controller's status (the
+        # async shutdown message not yet read: CI saw "in state shutdown" alone so).
+        with pytest.raises(ControllerReset, match=r"latched a safety shutdown \(host_request: "):
+            _check_controller(sim.link, sim.identity)
+        sim.link.clear_shutdown()
 
 
 def _daemon(store: Path, port: int, ctl, log: Path) -> subprocess.Popen:

@@ -134,8 +134,14 @@ def _check_controller(link, started_identity) -> None:
     ident = link.identify()
     cause = ident.reset_cause
     was = getattr(started_identity, "reset_cause", None)
-    how = (f"it reset (reset cause: {cause})" if cause != was or not status["heartbeat_armed"]
-           else f"its sequencer is in state {ControllerState(status['state']).name.lower()}")
+    state = ControllerState(status["state"])
+    if cause != was or not status["heartbeat_armed"]:
+        how = f"it reset (reset cause: {cause})"
+    elif state == ControllerState.SHUTDOWN:
+        how = f"it latched a safety shutdown ({shutdown_text(status['shutdown_reason'])})"
+    else:
+        how = f"its sequencer is in state {state.name.lower()}"
+
     raise ControllerReset(f"the controller stopped the sequence mid-session: {how}",
                           hint="every LED is off; frames already stored are kept. Check the "
                                "controller's power and cable, then resume the session")
