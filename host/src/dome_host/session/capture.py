@@ -141,7 +141,6 @@ def _check_controller(link, started_identity) -> None:
         how = f"it latched a safety shutdown ({shutdown_text(status['shutdown_reason'])})"
     else:
         how = f"its sequencer is in state {state.name.lower()}"
-
     raise ControllerReset(f"the controller stopped the sequence mid-session: {how}",
                           hint="every LED is off; frames already stored are kept. Check the "
                                "controller's power and cable, then resume the session")
