@@ -101,6 +101,22 @@ def make_inputs(folder: Path, vertices: int, seed: int = 0) -> None:
                      "pool": pool, "groups": groups}, f, protocol=pickle.HIGHEST_PROTOCOL)
 
 
+def typed_pool(pool: dict):
+    """The pickled pool as the checkout's face stage takes it: a LobePass where the results are typed,
+    the dict itself for a checkout from before (the bench times older commits too)."""
+    try:
+        from skin_model.pipeline.results import LobeFits, LobePass, SamplePool
+    except ImportError:
+        return pool
+    V = len(pool["ts_rms"])
+    nan = np.full(V, np.nan)
+    status = np.zeros(V, np.int8)
+    return LobePass(None, LobeFits(nan, nan, pool["ts_rms"], status, pool["ts_n"]),
+                    LobeFits(nan, nan, pool["bp_rms"], status, pool["bp_n"]), None, None,
+                    SamplePool(pool["pool_vertex"], pool["pool_n"], pool["pool_wi"], pool["pool_wo"],
+                               pool["pool_fs"]))
+
+
 def worker(folder: Path, out: Path) -> dict:
     """One process: each stage twice (first, again); the outputs of the first call are kept in ``out``."""
     import numba
@@ -128,8 +144,10 @@ def worker(folder: Path, out: Path) -> dict:
         times[f"maps_{sub}_s"] = time.perf_counter() - t
         times[f"maps_{sub}_cpu_s"] = time.process_time() - c
         t, c = time.perf_counter(), time.process_time()
-        uniform = uniform_fit(d["pool"], np.ones(len(d["pool"]["pool_fs"]), bool))
-        choices = select_models(d["pool"], d["labels"], d["names"])
+        pool = typed_pool(d["pool"])
+        samples = getattr(pool, "pool", pool)                 # the SamplePool, or the old dict
+        uniform = uniform_fit(samples, np.ones(len(d["pool"]["pool_fs"]), bool))
+        choices = select_models(pool, d["labels"], d["names"])
         times[f"uniform_and_selection_{sub}_s"] = time.perf_counter() - t
         times[f"uniform_and_selection_{sub}_cpu_s"] = time.process_time() - c
     fits = [[float(getattr(u, f)) for f in ("rho_s", "shape_param", "rms", "status", "n_samples")]

@@ -18,11 +18,15 @@ exists where the LED and the camera are within 80 degrees of the surface
 normal and the vertex faces them (no cast shadows are synthesised).
 
 The samples are streamed into the chunked Zarr store, then every stage of
-``dome process`` after the HDR merge runs on it: per-chunk albedo, Eq. 10,
-Torrance-Sparrow and Blinn-Phong fits, photometric stereo per camera,
-micro-normals; then the uniform fits, model choice per region, neighbour
-filling, blended and Nehab-corrected normals, refined positions, the atlas
-and the 2048 x 2048 EXR maps.  The last line printed is a JSON object with
+``dome process`` after the HDR merge runs on it, through the functions
+``dome process`` calls (:func:`skin_model.pipeline.face_stage.process_face`
+and :func:`skin_model.pipeline.output_stage.write_maps`; no copy of them
+here): per-chunk photometric stereo per camera, blended and Nehab-corrected
+normals, refined positions, the specular pass (albedo, Eq. 10,
+Torrance-Sparrow and Blinn-Phong fits, micro-normals on the corrected
+normals), the uniform fits, model choice per region, neighbour filling, the
+atlas and the 2048 x 2048 EXR maps ``dome process`` writes (albedo, both
+lobes, normals, blended and per-camera micro-normals).  The last line printed is a JSON object with
 per-stage ``seconds``, ``process_s`` (every stage after the lumitexel store
 is written), ``peak_rss_gb`` and the median ``errors`` against the synthetic
 truth (relative ``albedo``, ``rho_s``, ``m``; ``normal_deg`` of the
@@ -45,22 +49,20 @@ from dome_sim.geodesic import paper_rig
 from dome_sim.subjects.head import R0_MM, head_geometry
 from dome_sim.subjects.regions import REGION_NAMES, region_labels, region_means
 from skin_model.brdf import fresnel_transmittance, torrance_sparrow
-from skin_model.fit.fill import fill_from_neighbours
 from skin_model.geometry.clean import clean_mesh
 from skin_model.geometry.mesh import Mesh
 from skin_model.geometry.subdivide import subdivide_to
-from skin_model.fit import FitStatus
-from skin_model.maps.face_maps import write_face_maps
+from skin_model.pipeline import output_stage
 from skin_model.pipeline.chunks import LumitexelStore
-from skin_model.pipeline.face_stage import SPECULAR_NORMALS, prepare_pool, specular_pass
-from skin_model.pipeline.process import _normals, select_models, uniform_fit
+from skin_model.pipeline.face_stage import RHO_S_MAX, SPECULAR_NORMALS, FaceSettings, process_face
+from skin_model.pipeline.process import PIPELINE
+from skin_model.pipeline.results import ChunkResult
 from skin_model.pipeline.scaleout import map_chunks
 from skin_model.pipeline.stages import DEFAULTS
 
 COS_80 = float(np.cos(np.radians(80.0)))
 # everything after the lumitexel store is written: what `dome process` costs on a captured face
-PROCESS_STAGES = ("chunk_stages_s", "normals_s", "specular_pass_s", "uniform_and_selection_s", "fill_s",
-                  "maps_s")
+PROCESS_STAGES = ("chunk_stages_s", "normals_s", "specular_pass_s", "brdf_s", "maps_s")
 
 
 def cpu_s() -> float:
@@ -117,21 +119,22 @@ def synthesise(store: LumitexelStore, mesh: Mesh, truth: dict, leds: np.ndarray,
         store.write_ragged(s, offsets, c * L + l, f.astype(np.float32))
 
 
-def compare_dask(store: LumitexelStore, local: dict, settings: dict, workers: int) -> dict:
+def compare_dask(store: LumitexelStore, local: ChunkResult, settings: dict, workers: int) -> dict:
     """The same chunks on a local Dask cluster: its wall time, and whether every array equals ``local``."""
     from distributed import LocalCluster
 
     with LocalCluster(n_workers=workers, threads_per_worker=1, processes=True, host="127.0.0.1",
                       dashboard_address=None) as cluster:
         t, cpu0 = time.perf_counter(), cpu_s()
-        remote = map_chunks(store, settings, scheduler=cluster.scheduler_address)
+        remote = map_chunks(store, settings, scheduler=cluster.scheduler_address).arrays()
         wall, cpu = time.perf_counter() - t, cpu_s() - cpu0
-    same = all(np.array_equal(remote[k], v, equal_nan=v.dtype.kind == "f")
-               for k, v in local.items() if isinstance(v, np.ndarray))
+    mine = local.arrays()
+    same = set(remote) == set(mine) and all(np.array_equal(remote[k], v, equal_nan=v.dtype.kind == "f")
+                                            for k, v in mine.items())
     return {"workers": workers, "wall_s": wall, "identical": bool(same), "cpu_s": cpu}
 
 
-def main() -> dict:
+def parse_args(argv=None) -> argparse.Namespace:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--out", type=Path, default=Path("/tmp/paper_scale"))
     ap.add_argument("--vertices", type=int, default=800_000)
@@ -150,16 +153,12 @@ def main() -> dict:
                     help="normals of the specular pass after the corrected normals ('mesh': no pass)")
     ap.add_argument("--photometric-rounds", type=int, default=DEFAULTS["photometric_rounds"],
                     help="photometric stereo fits per camera (each re-takes Ft and the cones at the last)")
-    args = ap.parse_args()
-    out = sys.stderr if args.json else sys.stdout
+    return ap.parse_args(argv)
 
-    def say(text: str) -> None:
-        print(text, file=out, flush=True)
 
-    say("paper-scale run: lumitexels are SYNTHESISED directly (Eqs. 8, 10, 12), not rendered "
-        "from 4,800 frames and HDR-merged")
-    rng = np.random.default_rng(0)
-    t, times = time.perf_counter(), {}
+def subject(args, rng, times: dict, say):
+    """The subdivided head, its regions and the synthetic truth (normals tilted by micro-geometry)."""
+    t = time.perf_counter()
     g = head_geometry()
     mesh, report = clean_mesh(Mesh(g.vertices_mm, g.faces))
     times["clean_s"] = time.perf_counter() - t
@@ -168,10 +167,6 @@ def main() -> dict:
     times["subdivide_s"] = time.perf_counter() - t
     V = len(mesh.vertices)
     say(f"mesh: {report.faces_in} triangles -> {V} vertices in {times['subdivide_s']:.1f} s")
-
-    rig = paper_rig(seed=0)
-    leds = np.array([l.position_mm for l in rig.leds], float)
-    cams = np.array([c.position_mm for c in rig.cameras], float)
     labels = region_labels(face_coords(mesh.vertices)).astype(np.int64)
     means = region_means()
     n_mesh = mesh.vertex_normals()
@@ -179,72 +174,84 @@ def main() -> dict:
     truth = {"normals_mesh": n_mesh, "normals": unit(n_mesh + tilt),
              "rho_s": means[labels, 0], "m": means[labels, 1],
              "albedo": np.array([0.62, 0.45, 0.36]) * rng.uniform(0.9, 1.1, (V, 1))}
+    return mesh, labels, truth
+
+
+def synthetic_store(args, mesh: Mesh, truth: dict, rig, rng, times: dict, say) -> tuple[LumitexelStore, float]:
+    """The lumitexel store of the paper rig's samples (:func:`synthesise`); returns it and its GB on disk."""
+    leds = np.array([l.position_mm for l in rig.leds], float)
+    cams = np.array([c.position_mm for c in rig.cameras], float)
     args.out.mkdir(parents=True, exist_ok=True)
     store_path = args.out / "lumitexels.zarr"
     for old in (store_path, args.out / "pass_normals.zarr"):
         if old.exists():
             shutil.rmtree(old)
     t = time.perf_counter()
-    store = LumitexelStore.create(store_path, mesh.vertices, n_mesh, [c.name for c in rig.cameras],
+    store = LumitexelStore.create(store_path, mesh.vertices, truth["normals_mesh"], [c.name for c in rig.cameras],
                                   [l.channel for l in rig.leds], cams, leds, chunk_vertices=args.chunk_vertices)
     synthesise(store, mesh, truth, leds, cams, rng, args.chunk_vertices)
     times["synthesise_store_s"] = time.perf_counter() - t
-    samples = store.samples()
     disk_gb = sum(f.stat().st_size for f in store_path.rglob("*") if f.is_file()) / 1e9
-    say(f"store: {V} lumitexels, median {np.median(samples):.0f} samples, {disk_gb:.1f} GB on disk, "
-        f"{times['synthesise_store_s']:.0f} s; peak RSS {peak_rss_gb():.2f} GB")
+    say(f"store: {len(mesh.vertices)} lumitexels, median {np.median(store.samples()):.0f} samples, "
+        f"{disk_gb:.1f} GB on disk, {times['synthesise_store_s']:.0f} s; peak RSS {peak_rss_gb():.2f} GB")
+    return store, disk_gb
 
-    t, cpu0 = time.perf_counter(), cpu_s()
-    k_discard = max(1, int(0.01 * np.median(samples[samples >= 8])))
-    settings = {"k_discard": k_discard, "uniform_stride": max(1, V // args.uniform_lumitexels),
-                "first_pass_lobes": args.specular_normals == "mesh",   # the specular pass fits the lobes
-                "photometric_rounds": args.photometric_rounds}
-    r = map_chunks(store, settings,
-                   progress=lambda d, n: say(f"  chunk {d}/{n}") if d % 50 == 0 or d == n else None)
-    times["chunk_stages_s"] = time.perf_counter() - t
-    times.update({f"in_chunks_{k}": v for k, v in r["timings"].items()})
-    dask_report = None
-    if args.dask_workers > 0:
-        dask_report = compare_dask(store, r, settings, args.dask_workers)
-        say(f"dask: {args.dask_workers} workers {dask_report['wall_s']:.1f} s against in-process "
-            f"{times['chunk_stages_s']:.1f} s; identical arrays: {dask_report['identical']}")
-    t = time.perf_counter()
-    nrm = _normals(mesh, r, refine=True)
-    times["normals_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    first = r
-    r = specular_pass(store, args.out, r, nrm, settings, args.specular_normals)   # as face_stage: before
-    times["specular_pass_s"] = time.perf_counter() - t                          # the uniform fit and choice
-    t = time.perf_counter()
-    pooled = prepare_pool(r)                                                    # as face_stage: once
-    uniform = uniform_fit(r, np.ones(len(r["pool_fs"]), bool), prepared=pooled)
-    choices = select_models(r, labels, REGION_NAMES, prepared=pooled)
-    times["uniform_and_selection_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    ok = (r["ts_status"] == FitStatus.FITTED) & (r["ts_rho_s"] <= 9.8)
-    rho_f, _ = fill_from_neighbours(nrm["avg"], r["ts_rho_s"], ok)
-    m_f, _ = fill_from_neighbours(nrm["avg"], r["ts_shape"], ok, log=True)
-    times["fill_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    groups = {"albedo": {f"albedo.{c}": r["albedo"][:, k] for k, c in enumerate("RGB")},
-              "specular": {"ts.rho_s": rho_f, "ts.m": m_f},
-              "normals": {f"normal.{a}": nrm["corrected"][:, k] for k, a in enumerate("XYZ")}}
-    maps = write_face_maps(args.out, mesh, groups, size=args.map_size)
-    times["maps_s"] = time.perf_counter() - t
-    process_cpu_s = cpu_s() - cpu0 - (dask_report or {}).get("cpu_s", 0.0)
+
+def run_stages(args, store: LumitexelStore, mesh: Mesh, labels: np.ndarray, times: dict, say):
+    """Stages 3-5 of ``dome process`` as it runs them (:func:`process_face`, then its maps); returns the
+    face's results, the maps' report and the CPU seconds of the stages."""
+    cpu0 = cpu_s()
+    settings = FaceSettings(max_uniform_lumitexels=args.uniform_lumitexels, refine=True,
+                            specular_normals=args.specular_normals,
+                            stage={"photometric_rounds": args.photometric_rounds})
+    face = process_face(mesh, store, args.out, labels, REGION_NAMES, settings, progress=say)
+    times["chunk_stages_s"] = face.timings.chunk_stage_wall_s
+    times.update({f"in_chunks_{k}": v for k, v in face.chunks.timings.as_dict().items()})
+    times.update({k: face.timings.as_dict()[k] for k in ("normals_s", "specular_pass_s", "brdf_s")})
+    maps = output_stage.write_maps(args.out, mesh, face, store.cameras, args.map_size, PIPELINE)
+    times["maps_s"] = maps["seconds"]
+    return face, maps, cpu_s() - cpu0
+
+
+def truth_errors(lobes, usable: np.ndarray, corrected: np.ndarray | None, truth: dict) -> dict:
+    """Medians against the synthetic truth: relative albedo, rho_s and m (trusted fits), normal angle."""
+    ok = lobes.ts.trusted(RHO_S_MAX["ts"])
 
     def rel(est, tru, mask):
         return float(np.nanmedian(np.abs(est[mask] / tru[mask] - 1)))
 
-    first_errors = None                       # the first pass fits lobes only without the specular pass
-    if "ts_status" in first and args.specular_normals != "mesh":
-        first_ok = (first["ts_status"] == FitStatus.FITTED) & (first["ts_rho_s"] <= 9.8)
-        first_errors = {"albedo_median_rel": rel(first["albedo"], truth["albedo"], first["usable"]),
-                        "rho_s_median_rel": rel(first["ts_rho_s"], truth["rho_s"], first_ok),
-                        "m_median_rel": rel(first["ts_shape"], truth["m"], first_ok)}
-    ang = np.degrees(np.arccos(np.clip(np.sum(nrm["corrected"] * truth["normals"], 1), -1, 1)))
+    out = {"albedo": rel(lobes.albedo, truth["albedo"], usable), "rho_s": rel(lobes.ts.rho_s, truth["rho_s"], ok),
+           "m": rel(lobes.ts.shape, truth["m"], ok)}
+    if corrected is not None:
+        ang = np.degrees(np.arccos(np.clip(np.sum(corrected * truth["normals"], 1), -1, 1)))
+        out["normal_deg"] = float(np.nanmedian(ang))
+    return out
+
+
+def main(argv=None) -> dict:
+    args = parse_args(argv)
+    out = sys.stderr if args.json else sys.stdout
+
+    def say(text: str) -> None:
+        print(text, file=out, flush=True)
+
+    say("paper-scale run: lumitexels are SYNTHESISED directly (Eqs. 8, 10, 12), not rendered "
+        "from 4,800 frames and HDR-merged")
+    rng = np.random.default_rng(0)
+    times = {}
+    mesh, labels, truth = subject(args, rng, times, say)
+    rig = paper_rig(seed=0)
+    store, disk_gb = synthetic_store(args, mesh, truth, rig, rng, times, say)
+    face, maps, process_cpu_s = run_stages(args, store, mesh, labels, times, say)
+    dask_report = None
+    if args.dask_workers > 0:
+        dask_report = compare_dask(store, face.chunks, face.chunk_settings, args.dask_workers)
+        say(f"dask: {args.dask_workers} workers {dask_report['wall_s']:.1f} s against in-process "
+            f"{times['chunk_stages_s']:.1f} s; identical arrays: {dask_report['identical']}")
+    samples = store.samples()
+    first = face.first_pass                   # the first pass fits lobes only without the specular pass
     result = {
-        "vertices": V, "leds": len(leds), "cameras": len(cams),
+        "vertices": len(mesh.vertices), "leds": len(rig.leds), "cameras": len(rig.cameras),
         "samples_per_lumitexel_median": float(np.median(samples)),
         "samples_per_lumitexel_p95": float(np.percentile(samples, 95)),
         "store_gb_on_disk": disk_gb, "chunks": len(store.ranges()), "chunk_vertices": args.chunk_vertices,
@@ -252,25 +259,22 @@ def main() -> dict:
         "process_s": float(sum(times[k] for k in PROCESS_STAGES)),
         "process_cpu_s": float(process_cpu_s),
         "peak_rss_gb": peak_rss_gb(),
-        "errors": {                              # medians against the synthetic truth
-            "albedo": rel(r["albedo"], truth["albedo"], r["usable"]),
-            "rho_s": rel(r["ts_rho_s"], truth["rho_s"], ok),
-            "m": rel(r["ts_shape"], truth["m"], ok),
-            "normal_deg": float(np.nanmedian(ang)),
-        },
+        "errors": truth_errors(face.lobes, face.vertices.usable, face.normals.corrected, truth),
         "specular_normals": args.specular_normals,
-        "errors_vs_truth_first_pass": first_errors,
-        "fitted_fraction": float(ok.mean()),
-        "uniform_ts": {"rho_s": float(uniform.rho_s), "m": float(uniform.m)},
-        "model_choice": {c.region: c.chosen for _, c, _ in choices},
+        "errors_vs_truth_first_pass": (None if first is None
+                                       else truth_errors(first, face.chunks.usable, None, truth)),
+        "fitted_fraction": float(face.lobes.ts.trusted(RHO_S_MAX["ts"]).mean()),
+        "uniform_ts": {"rho_s": float(face.uniform.rho_s), "m": float(face.uniform.m)},
+        "model_choice": {c.region: c.chosen for _, c, _ in face.choices},
         "maps": {k: maps[k] for k in ("files", "size", "charts", "coverage")},
-        "positions_cg_iterations": nrm["refined"].iterations,
+        "positions_cg_iterations": face.normals.refined.iterations,
+        "settings": {"face": face.settings, "stage": face.chunk_settings},
         "dask": dask_report,
     }
     if not args.keep:
-        shutil.rmtree(store_path)
+        shutil.rmtree(store.path)
         shutil.rmtree(args.out / "pass_normals.zarr", ignore_errors=True)
-    print(json.dumps(result))
+    print(json.dumps(result, default=float))
     return result
 
 

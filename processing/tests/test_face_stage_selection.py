@@ -8,6 +8,7 @@ from skin_model.fit import fit_brdf, fit_brdf_uniform
 from skin_model.fit.brdf_fit import fit_uniform_prepared, prepare_uniform
 from skin_model.fit.model_select import Candidate, choose, per_lumitexel_candidate
 from skin_model.pipeline.face_stage import pool_by_region, prepare_pool, select_models, uniform_fit
+from skin_model.pipeline.results import LobeFits, LobePass, SamplePool
 
 
 def _pooled(n_vertices=60, n_samples=120, seed=0):
@@ -16,18 +17,20 @@ def _pooled(n_vertices=60, n_samples=120, seed=0):
     ts = fit_brdf(data.n, data.wi, data.wo, data.fs)
     bp = fit_brdf(data.n, data.wi, data.wo, data.fs, model="blinn_phong")
     v, k = np.nonzero(np.isfinite(data.fs))                     # vertex-major, as the chunks pool them
-    r = {"pool_vertex": v.astype(np.int64), "pool_n": data.n[v], "pool_wi": data.wi[v, k],
-         "pool_wo": data.wo[v, k], "pool_fs": data.fs[v, k],
-         "ts_rms": ts.rms.copy(), "ts_n": ts.n_samples, "bp_rms": bp.rms.copy(), "bp_n": bp.n_samples}
-    r["ts_rms"][::9] = np.nan                                   # declined fits are not scored
+    usable = np.ones(n_vertices, bool)
+    r = LobePass(None, LobeFits.of(ts, usable), LobeFits.of(bp, usable), None, None,
+                 SamplePool(v.astype(np.int64), data.n[v], data.wi[v, k], data.wo[v, k], data.fs[v, k]))
+    r.ts.rms[::9] = np.nan                                      # declined fits are not scored
     return r
 
 
 def _select_reference(r, labels, names, eta=1.38):
     """The model choice as it was: one np.isin mask and one masked copy of the pool per region."""
-    has_bp = bool(np.isfinite(r["bp_rms"]).any())
-    both = np.isfinite(r["ts_rms"]) & ((np.isfinite(r["bp_rms"]) & (r["ts_n"] == r["bp_n"])) | (not has_bp))
-    pool_v = r["pool_vertex"]
+    ts_rms, ts_n, bp_rms, bp_n = r.ts.rms, r.ts.n, r.bp.rms, r.bp.n
+    pool_n, pool_wi, pool_wo, pool_fs = r.pool.n, r.pool.wi, r.pool.wo, r.pool.fs
+    has_bp = bool(np.isfinite(bp_rms).any())
+    both = np.isfinite(ts_rms) & ((np.isfinite(bp_rms) & (ts_n == bp_n)) | (not has_bp))
+    pool_v = r.pool.vertex
     in_pool = np.zeros(len(both), bool)
     in_pool[pool_v] = True
     choices = []
@@ -36,12 +39,12 @@ def _select_reference(r, labels, names, eta=1.38):
         if len(verts) == 0:
             continue
         mask = np.isin(pool_v, verts)
-        uni = fit_brdf_uniform(np.ascontiguousarray(r["pool_n"][mask]), r["pool_wi"][mask][:, None],
-                               r["pool_wo"][mask][:, None], r["pool_fs"][mask][:, None], eta=eta)
+        uni = fit_brdf_uniform(np.ascontiguousarray(pool_n[mask]), pool_wi[mask][:, None],
+                               pool_wo[mask][:, None], pool_fs[mask][:, None], eta=eta)
         count = int(uni.n_samples)
-        cands = [per_lumitexel_candidate("per_vertex_torrance_sparrow", r["ts_rms"][verts], r["ts_n"][verts])]
+        cands = [per_lumitexel_candidate("per_vertex_torrance_sparrow", ts_rms[verts], ts_n[verts])]
         if has_bp:
-            cands.append(per_lumitexel_candidate("per_vertex_blinn_phong", r["bp_rms"][verts], r["bp_n"][verts]))
+            cands.append(per_lumitexel_candidate("per_vertex_blinn_phong", bp_rms[verts], bp_n[verts]))
         cands.append(Candidate("uniform_torrance_sparrow", float(uni.rms) ** 2 * count, count, 2))
         choices.append((int(label), choose(names.get(int(label), str(label)), cands, len(verts)), uni))
     return choices
@@ -67,16 +70,14 @@ def test_pool_by_region_gives_the_samples_np_isin_selects():
 
 
 def test_a_prepared_slice_fits_exactly_as_the_subset_alone():
-    r = _pooled(seed=2)
+    r = _pooled(seed=2).pool
     prepared = prepare_pool(r)
     rows = slice(1000, 4000)
-    alone = fit_brdf_uniform(r["pool_n"][rows], r["pool_wi"][rows][:, None], r["pool_wo"][rows][:, None],
-                             r["pool_fs"][rows][:, None])
+    alone = fit_brdf_uniform(r.n[rows], r.wi[rows][:, None], r.wo[rows][:, None], r.fs[rows][:, None])
     # the same arrays in the same order reach the same sums: equal, not close
     assert _fit_fields(fit_uniform_prepared(prepared, rows)) == _fit_fields(alone)
-    whole = fit_brdf_uniform(np.ascontiguousarray(r["pool_n"]), r["pool_wi"][:, None], r["pool_wo"][:, None],
-                             r["pool_fs"][:, None])
-    everything = np.ones(len(r["pool_fs"]), bool)
+    whole = fit_brdf_uniform(np.ascontiguousarray(r.n), r.wi[:, None], r.wo[:, None], r.fs[:, None])
+    everything = np.ones(len(r.fs), bool)
     assert _fit_fields(uniform_fit(r, everything)) == _fit_fields(whole)
     assert _fit_fields(uniform_fit(r, everything, prepared=prepared)) == _fit_fields(whole)
     some = np.arange(len(everything)) % 3 == 0
@@ -87,20 +88,20 @@ def test_a_prepared_slice_fits_exactly_as_the_subset_alone():
         uniform_fit(r, everything[:-1])
     few = fit_uniform_prepared(prepared, slice(0, 5))
     assert few.status == 1 and 0 < few.n_samples <= 5            # TOO_FEW_SAMPLES (of weight > 0)
-    assert _fit_fields(few)[3:] == _fit_fields(fit_brdf_uniform(r["pool_n"][:5], r["pool_wi"][:5, None],
-                                                                r["pool_wo"][:5, None], r["pool_fs"][:5, None]))[3:]
+    assert _fit_fields(few)[3:] == _fit_fields(fit_brdf_uniform(r.n[:5], r.wi[:5, None], r.wo[:5, None],
+                                                                r.fs[:5, None]))[3:]
 
 
 @pytest.mark.parametrize("blinn_phong", [True, False])
 def test_select_models_chooses_as_the_per_region_masks_did(blinn_phong):
     r = _pooled(seed=3)
     if not blinn_phong:                                          # switched off: every bp_rms NaN
-        r["bp_rms"][:] = np.nan
-    V = len(r["ts_rms"])
+        r.bp.rms[:] = np.nan
+    V = len(r.ts.rms)
     labels = np.arange(V) % 4 * 5                                # regions 0, 5, 10, 15
     labels[labels == 15] = 10
     names = {0: "forehead", 5: "nose", 10: "cheeks"}
     ref = _select_reference(r, labels, names)
-    for got in (select_models(r, labels, names), select_models(r, labels, names, prepared=prepare_pool(r))):
+    for got in (select_models(r, labels, names), select_models(r, labels, names, prepared=prepare_pool(r.pool))):
         assert [(l, c.as_dict()) for l, c, _ in got] == [(l, c.as_dict()) for l, c, _ in ref]
         assert [_fit_fields(u) for _, _, u in got] == [_fit_fields(u) for _, _, u in ref]

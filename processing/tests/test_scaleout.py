@@ -7,6 +7,7 @@ import pytest
 from skin_model.brdf import fresnel_transmittance, torrance_sparrow
 from skin_model.errors import ProcessingError
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.results import ChunkMerge, ChunkResult, ChunkTimings, LobeFits, LobePass, SamplePool
 from skin_model.pipeline.scaleout import map_chunks
 
 
@@ -94,13 +95,14 @@ def test_camera_at_a_time_staging_gives_the_block_layout(tmp_path, sample_chunk)
 def test_chunk_stage_recovers_the_synthetic_truth(tmp_path):
     store, _ = synthetic_store(tmp_path / "lt.zarr")
     r = map_chunks(store, {"k_discard": 1})
-    ok = r["ts_status"] == 0
+    ts = r.lobes.ts
+    ok = ts.status == 0
     assert ok.sum() > 300
     # 1 % multiplicative noise on ~40 samples: albedo's stable minimum is biased low by ~1-2 %
-    assert abs(np.nanmedian(r["albedo"]) / 0.5 - 1) < 0.04
-    assert abs(np.median(r["ts_rho_s"][ok]) / 0.5 - 1) < 0.05 and abs(np.median(r["ts_shape"][ok]) / 0.3 - 1) < 0.05
+    assert abs(np.nanmedian(r.lobes.albedo) / 0.5 - 1) < 0.04
+    assert abs(np.median(ts.rho_s[ok]) / 0.5 - 1) < 0.05 and abs(np.median(ts.shape[ok]) / 0.3 - 1) < 0.05
     truth = unit(np.asarray(store.group["normals"][:]))
-    ang = np.degrees(np.arccos(np.clip(np.einsum("vcj,vj->vc", r["ps_normals"], truth), -1, 1)))
+    ang = np.degrees(np.arccos(np.clip(np.einsum("vcj,vj->vc", r.photometric.normals, truth), -1, 1)))
     assert np.nanmedian(ang) < 1.5
 
 
@@ -114,10 +116,11 @@ def test_distributed_cluster_gives_the_in_process_result(tmp_path):
                       dashboard_address=None) as cluster:
         remote = map_chunks(store, {"k_discard": 1}, scheduler=cluster.scheduler_address)
         workers = len(cluster.scheduler_info["workers"])
-    assert workers == 2 and remote["scheduler"].startswith("tcp://127.0.0.1")
-    for key, value in local.items():
-        if isinstance(value, np.ndarray):
-            np.testing.assert_array_equal(remote[key], value, err_msg=key)
+    assert workers == 2 and remote.scheduler.startswith("tcp://127.0.0.1")
+    remote_arrays = remote.arrays()
+    assert set(remote_arrays) == set(local.arrays()) and "lobes.pool.fs" in remote_arrays
+    for key, value in local.arrays().items():
+        np.testing.assert_array_equal(remote_arrays[key], value, err_msg=key)
 
 
 def test_unreachable_scheduler_says_what_to_do(tmp_path):
@@ -126,22 +129,37 @@ def test_unreachable_scheduler_says_what_to_do(tmp_path):
         map_chunks(store, scheduler="tcp://127.0.0.1:9", connect_timeout_s=1.0)
 
 
+def _lobe_pass(rng, n: int, P: int, C: int = 2) -> LobePass:
+    def fits():
+        return LobeFits(rng.random(n), rng.random(n), rng.random(n), rng.integers(-1, 4, n).astype(np.int8),
+                        rng.integers(0, 50, n).astype(np.int32))
+
+    return LobePass(rng.random((n, 3)), fits(), fits(), rng.random((n, C, 3)), rng.random((n, C)) > 0.5,
+                    SamplePool(rng.integers(0, 16, P), rng.random((P, 3)), rng.random((P, 3)), rng.random((P, 3)),
+                               rng.random(P)))
+
+
 def test_chunk_merge_fills_face_arrays_in_any_order_and_refuses_a_wrong_chunk():
-    """ChunkMerge gives what concatenating the chunks in vertex order gives, whatever order they arrive in."""
-    import pytest
-
-    from skin_model.pipeline.stages import ChunkMerge
-
+    """ChunkMerge gives what concatenating the chunks in vertex order gives, whatever order they arrive in:
+    every per-vertex field (nested ones too), the pools concatenated in vertex order, the timings summed."""
     rng = np.random.default_rng(0)
     ranges = [(0, 5), (5, 9), (9, 16)]
-    chunks = [{"albedo": rng.random((e - s, 3)), "usable": rng.random(e - s) > 0.5,
-               "pool_fs": rng.random(int(rng.integers(0, 7))), "timings": {"read_s": 1.0}} for s, e in ranges]
+    chunks = [ChunkResult(rng.integers(0, 9, e - s).astype(np.int32), rng.random(e - s) > 0.5,
+                          lobes=_lobe_pass(rng, e - s, int(rng.integers(0, 7))), timings=ChunkTimings(read_s=1.0))
+              for s, e in ranges]
     merge = ChunkMerge(16)
     for k in (2, 0, 1):
         merge.add(*ranges[k], chunks[k])
-    got = merge.result()
-    for key in ("albedo", "usable", "pool_fs"):
-        np.testing.assert_array_equal(got[key], np.concatenate([c[key] for c in chunks]), err_msg=key)
-    assert got["usable"].dtype == bool and got["timings"] == {"read_s": 3.0}
-    with pytest.raises(ValueError, match="gave albedo for 4 vertices"):
-        merge.add(0, 5, {"albedo": np.zeros((4, 3))})
+    got = merge.result().arrays()
+    assert len(got) == 2 + 1 + 2 * 5 + 2 + 5                 # samples, usable; albedo; ts, bp; micro; pool
+    for key, value in got.items():
+        parts = [c.arrays()[key] for c in chunks]
+        np.testing.assert_array_equal(value, np.concatenate(parts), err_msg=key)
+        assert value.dtype == parts[0].dtype, key
+    assert merge.result().timings == ChunkTimings(read_s=3.0) and merge.result().photometric is None
+    bad = ChunkResult(np.zeros(5, np.int32), np.zeros(5, bool), lobes=_lobe_pass(rng, 5, 2))
+    bad.lobes.albedo = np.zeros((4, 3))
+    with pytest.raises(ValueError, match="gave lobes.albedo for 4 vertices"):
+        merge.add(0, 5, bad)
+    with pytest.raises(ValueError, match="lobes missing"):         # a chunk run with other settings
+        merge.add(0, 5, ChunkResult(np.zeros(5, np.int32), np.zeros(5, bool)))

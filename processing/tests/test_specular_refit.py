@@ -52,10 +52,11 @@ def tilted_store(path, V=300, n_leds=60, chunk=128, seed=1):
 
 
 def _errors(r):
-    ok = r["usable"] & (r["ts_status"] == FitStatus.FITTED)
-    return (float(np.nanmedian(np.abs(r["albedo"][r["usable"]] / ALBEDO - 1))),
-            float(np.median(np.abs(r["ts_rho_s"][ok] / RHO_S - 1))),
-            float(np.median(np.abs(r["ts_shape"][ok] / M - 1))), float(ok.mean()))
+    ts = r.lobes.ts
+    ok = r.usable & (ts.status == FitStatus.FITTED)
+    return (float(np.nanmedian(np.abs(r.lobes.albedo[r.usable] / ALBEDO - 1))),
+            float(np.median(np.abs(ts.rho_s[ok] / RHO_S - 1))),
+            float(np.median(np.abs(ts.shape[ok] / M - 1))), float(ok.mean()))
 
 
 def test_pass_on_the_mesh_normal_is_the_first_pass(tmp_path):
@@ -67,9 +68,10 @@ def test_pass_on_the_mesh_normal_is_the_first_pass(tmp_path):
     for s, e in store.ranges():
         a = vertex_chunk_stage(str(store.path), s, e, settings)
         b = refit_chunk_stage(str(store.path), s, e, {**settings, "normals_path": path})
-        for key in ("samples", "usable", "albedo", "ts_rho_s", "ts_shape", "ts_status", "bp_rho_s",
-                    "pool_vertex", "pool_fs"):
-            np.testing.assert_array_equal(a[key], b[key], err_msg=key)
+        a_arrays, b_arrays = a.arrays(), b.arrays()
+        for key in ("samples", "usable", "lobes.albedo", "lobes.ts.rho_s", "lobes.ts.shape", "lobes.ts.status",
+                    "lobes.bp.rho_s", "lobes.pool.vertex", "lobes.pool.fs"):
+            np.testing.assert_array_equal(a_arrays[key], b_arrays[key], err_msg=key)
 
 
 def test_pass_on_the_true_normal_recovers_albedo_and_lobe(tmp_path):
@@ -124,8 +126,10 @@ def test_first_pass_without_lobes_leaves_them_to_the_specular_pass(tmp_path):
     settings = {"k_discard": 2, "uniform_stride": 1}
     full = map_chunks(store, settings)
     lean = map_chunks(store, {**settings, "first_pass_lobes": False})
-    for key in ("samples", "usable", "ps_normals", "ps_view", "ps_albedo", "ps_rms"):
-        np.testing.assert_array_equal(lean[key], full[key], err_msg=key)
-    assert not any(k.startswith(("ts_", "bp_", "micro", "pool_")) or k == "albedo" for k in lean)
+    lean_arrays, full_arrays = lean.arrays(), full.arrays()
+    for key in ("samples", "usable", "photometric.normals", "photometric.view", "photometric.albedo",
+                "photometric.rms"):
+        np.testing.assert_array_equal(lean_arrays[key], full_arrays[key], err_msg=key)
+    assert lean.lobes is None and not any(k.startswith("lobes.") for k in lean_arrays)
     second = refit_specular(store, tmp_path, n_true, settings)
-    assert second["micro"].shape == full["micro"].shape and second["micro_hit"].any()
+    assert second.lobes.micro.shape == full.lobes.micro.shape and second.lobes.micro_hit.any()

@@ -110,6 +110,9 @@ def stage_settings(p: Preset) -> dict:
 
 
 def process_options(p: Preset) -> dict:
-    """Keyword arguments of :func:`skin_model.pipeline.process.process_session` for ``p``."""
+    """Keyword arguments of :func:`skin_model.pipeline.process.process_session` for ``p`` (``preset``: its
+    name, if it is one of :data:`PRESETS`, and every knob, for ``summary.json``)."""
+    name = next((n for n, q in PRESETS.items() if q == p), None)
     return {"target_vertices": p.target_vertices, "refine": p.refine_positions,
-            "specular_normals": p.specular_normals, "stage_settings": stage_settings(p)}
+            "specular_normals": p.specular_normals, "stage_settings": stage_settings(p),
+            "preset": {"name": name, **p.as_dict()}}

@@ -34,16 +34,13 @@ from pathlib import Path
 import numpy as np
 
 from skin_model.errors import ProcessingError
-from skin_model.pipeline.chunk_stage import chunk_stage
-from skin_model.pipeline.face_stage import (MODEL_CODES, RHO_S_MAX, face_normals, face_stage, select_models,
+from skin_model.pipeline.face_stage import (MODEL_CODES, RHO_S_MAX, FaceSettings, process_face, select_models,
                                             uniform_fit)
 from skin_model.pipeline.lumitexel_stage import lumitexel_stage, open_session
 from skin_model.pipeline.mesh_stage import mesh_stage
 from skin_model.pipeline import output_stage
 
 PIPELINE = "skin_model-0.3"
-# the names the paper-scale bench and the demo import from here
-_normals = face_normals
 __all__ = ["MODEL_CODES", "PIPELINE", "RHO_S_MAX", "process_session", "select_models", "uniform_fit"]
 
 
@@ -58,7 +55,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                     chunk_vertices: int = 4096, target_vertices: int | None = None, map_size: int = 2048,
                     regions: np.ndarray | None = None, region_names: dict | None = None,
                     max_uniform_lumitexels: int = 16384, refine: bool = True, write_maps: bool = True,
-                    specular_normals: str = "diffuse", stage_settings: dict | None = None) -> dict:
+                    specular_normals: str = "diffuse", stage_settings: dict | None = None,
+                    preset: dict | None = None) -> dict:
     """Run every stage on one session; returns the summary it also writes.
 
     Parameters
@@ -90,6 +88,9 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
         Overrides of :data:`skin_model.pipeline.stages.DEFAULTS` for every chunk (a preset's
         ``brdf_grid``, ``albedo_refine_iterations``, ``blinn_phong``:
         :func:`skin_model.pipeline.presets.stage_settings`).
+    preset : dict, optional
+        The preset these options came from (:func:`skin_model.pipeline.presets.process_options`), recorded
+        in ``summary.json``'s ``settings`` beside the stage settings.
     """
     t_start = time.perf_counter()
     session, calib_folder, scan = open_session(session_path)
@@ -104,15 +105,14 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     labels, names = _labels(regions, region_names, V)
     store, timings["lumitexels_s"], warnings = lumitexel_stage(session, calib_folder, mesh, partial,
                                                                chunk_vertices, progress)            # 2
-    r, settings = chunk_stage(store, max_uniform_lumitexels, scheduler, progress, stage_settings,
-                              first_pass_lobes=specular_normals == "mesh")                     # 3
-    for key in ("albedo_s", "brdf_s", "normals_s", "read_s"):
-        timings[key] = r["timings"][key]
-    timings["chunk_stage_wall_s"] = r["wall_s"]
-    face = face_stage(mesh, store, partial, r, settings, labels, names, refine=refine,
-                      specular_normals=specular_normals, scheduler=scheduler, progress=progress)     # 4
-    for key, val in face["timings"].items():
-        timings[key] = timings.get(key, 0.0) + val
+    face_settings = FaceSettings(max_uniform_lumitexels, refine, specular_normals, scheduler,
+                                 dict(stage_settings or {}))
+    face = process_face(mesh, store, partial, labels, names, face_settings, progress)                # 3, 4
+    timings.update(face.chunks.timings.as_dict())
+    timings["chunk_stage_wall_s"] = face.timings.chunk_stage_wall_s
+    for key, val in face.timings.as_dict().items():
+        if key != "chunk_stage_wall_s":
+            timings[key] = timings.get(key, 0.0) + val
     maps = None                                                                                     # 5
     if write_maps:
         maps = output_stage.write_maps(partial, mesh, face, store.cameras, map_size, PIPELINE)
@@ -121,8 +121,12 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     report["mesh"] = clean_report
     report["calibration_warnings"] = warnings
     output_stage.write_vertex_params(partial, mesh, face, labels, store.cameras)
+    run_settings = output_stage.run_settings(face, preset, chunk_vertices=chunk_vertices,
+                                             target_vertices=target_vertices, map_size=map_size,
+                                             write_maps=write_maps)
     summary = output_stage.summary_document(face, report, session.manifest.get("uid"), PIPELINE, V, len(store.ranges()),
-                               {**timings, "total_s": time.perf_counter() - t_start}, str(folder))
+                                            {**timings, "total_s": time.perf_counter() - t_start}, str(folder),
+                                            run_settings)
     output_stage.write_summary(partial, summary)
     partial.rename(folder)
     return summary

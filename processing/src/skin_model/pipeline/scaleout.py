@@ -7,7 +7,7 @@ map.  By default the map runs in this process, one chunk per core at a time
 the chunks are submitted to that ``distributed`` scheduler and its workers
 read the store themselves (the store path must be visible to them: a shared
 file system, or the same machine).  Each chunk's results go into the
-face-sized arrays at the chunk's own rows (:class:`~skin_model.pipeline.stages.ChunkMerge`),
+face-sized arrays at the chunk's own rows (:class:`~skin_model.pipeline.results.ChunkMerge`),
 in whatever order chunks finish, so the two give identical arrays.
 
 References
@@ -26,11 +26,12 @@ import numba
 
 from skin_model.errors import ProcessingError
 from skin_model.pipeline.chunks import LumitexelStore
-from skin_model.pipeline.stages import ChunkMerge, vertex_chunk_stage
+from skin_model.pipeline.results import ChunkMerge, ChunkResult
+from skin_model.pipeline.stages import vertex_chunk_stage
 
 
 def map_chunks(store, settings: dict | None = None, scheduler: str | None = None,
-               progress=None, function=vertex_chunk_stage, connect_timeout_s: float = 20.0) -> dict:
+               progress=None, function=vertex_chunk_stage, connect_timeout_s: float = 20.0) -> ChunkResult:
     """Run ``function(store_path, start, stop, settings)`` on every chunk and merge the results.
 
     In process the function is given the chunk's lumitexels, read on its thread
@@ -53,9 +54,9 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
 
     Returns
     -------
-    dict
-        The chunks' results merged (:class:`~skin_model.pipeline.stages.ChunkMerge`),
-        with ``wall_s`` and ``scheduler`` added.
+    ChunkResult
+        The chunks' results merged (:class:`~skin_model.pipeline.results.ChunkMerge`),
+        with ``wall_s`` and ``scheduler`` set.
     """
     ranges = store.ranges()
     path = str(store.path)
@@ -66,8 +67,8 @@ def map_chunks(store, settings: dict | None = None, scheduler: str | None = None
     else:
         _distributed(function, path, ranges, settings, scheduler, progress, connect_timeout_s, merge)
     merged = merge.result()
-    merged["wall_s"] = time.perf_counter() - t0
-    merged["scheduler"] = scheduler or "in-process"
+    merged.wall_s = time.perf_counter() - t0
+    merged.scheduler = scheduler or "in-process"
     return merged
 
 
@@ -78,7 +79,7 @@ def _one_chunk(function, path: str, start: int, stop: int, settings):
     lt = LumitexelStore(path).read(start, stop)
     read_s = time.perf_counter() - t
     res = function(path, start, stop, settings, lumitexels=lt)
-    res["timings"]["read_s"] = read_s
+    res.timings.read_s = read_s
     return res
 
 

@@ -54,6 +54,7 @@ import zarr
 from numba import njit, prange
 
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.results import ChunkResult, ChunkTimings
 from skin_model.pipeline.stages import DEFAULTS, lobe_stage
 
 MIN_COS = 1e-3          # a sample at more than ~89.9 degrees to the corrected normal is set aside (NaN)
@@ -122,7 +123,7 @@ def corrected_samples(offsets, fr, wi, n_mesh, n_d, out=None):
     return fr_d, n_s, counts
 
 
-def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict, lumitexels=None) -> dict:
+def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict, lumitexels=None) -> ChunkResult:
     """Albedo, lobes and micro-normals of vertices ``start:stop`` on the pass normals (module docstring,
     steps 1-4).
 
@@ -140,9 +141,9 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict, lu
 
     Returns
     -------
-    dict of ndarray
-        ``samples``, ``usable`` (n,) and :func:`~skin_model.pipeline.stages.lobe_stage`'s fields
-        (``albedo``, ``ts_*``, ``bp_*``, ``micro``, ``micro_hit``, the uniform-fit pool, ``timings``).
+    ChunkResult
+        ``samples``, ``usable`` (n,) and :func:`~skin_model.pipeline.stages.lobe_stage`'s ``lobes``
+        (no ``photometric``: the pass does not repeat it).
     """
     cfg = {**DEFAULTS, **settings}
     t0 = time.perf_counter()
@@ -155,21 +156,19 @@ def refit_chunk_stage(store_path: str, start: int, stop: int, settings: dict, lu
     fr_d, n_s, counts = corrected_samples(lt.offsets, lt.fr, lt.wi, lt.normals, n_d, out=lt.fr)
     t_corrected = time.perf_counter() - t
     usable = counts >= cfg["min_samples"]
-    out = {"samples": counts.astype(np.int32), "usable": usable}
-    out.update(lobe_stage(lt.offsets, counts, n_s, n_d, lt.wi, lt.wo, lt.camera, len(store.cameras), fr_d,
-                          usable, start, cfg))
-    out["timings"] = {"read_s": t_read, **out["timings"]}
-    out["timings"]["albedo_s"] += t_corrected
-    return out
+    lobes, timings = lobe_stage(lt.offsets, counts, n_s, n_d, lt.wi, lt.wo, lt.camera, len(store.cameras), fr_d,
+                                usable, start, cfg)
+    timings = timings + ChunkTimings(read_s=t_read, albedo_s=t_corrected)
+    return ChunkResult(counts.astype(np.int32), usable, lobes=lobes, timings=timings)
 
 
 def refit_specular(store, folder, diffuse: np.ndarray, settings: dict, scheduler: str | None = None,
-                   name: str = "pass_normals.zarr") -> dict:
+                   name: str = "pass_normals.zarr") -> ChunkResult:
     """Run :func:`refit_chunk_stage` over every chunk of ``store``; the pass normals go to ``folder/name``.
 
     Returns
     -------
-    dict
+    ChunkResult
         The merged chunk results (as :func:`skin_model.pipeline.scaleout.map_chunks`).
     """
     from skin_model.pipeline.scaleout import map_chunks

@@ -18,8 +18,9 @@ lumitexels; the albedo, Eq. 10 and the fits take a normal per *sample*
 (here the mesh normal repeated; per-view micro-normals for a refit).
 
 The function takes only picklable arguments (a store path, a range, a
-settings dict) and returns a dict of arrays, so the same code runs in
-process or on Dask workers (:mod:`skin_model.pipeline.scaleout`).
+settings dict) and returns a :class:`~skin_model.pipeline.results.ChunkResult`
+(dataclasses of arrays), so the same code runs in process or on Dask workers
+(:mod:`skin_model.pipeline.scaleout`).
 
 References
 ----------
@@ -39,10 +40,10 @@ from skin_model.albedo_refine import refine_albedo_ragged
 from skin_model.brdf.fresnel import ETA_SKIN
 from skin_model.fit import FitStatus, fit_brdf_ragged
 from skin_model.fit.brdf_fit import lobe_terms
-from skin_model.fit.result import BrdfFit
 from skin_model.normals.micro import micro_normals_ragged
 from skin_model.normals.photometric import photometric_normals_ragged
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.results import ChunkResult, ChunkTimings, LobeFits, LobePass, Photometric, SamplePool
 from skin_model.sample_geometry import SampleGeometry, sample_geometry
 
 # Stage settings and their defaults; process_session and the paper-scale bench override them.
@@ -122,33 +123,18 @@ def specular_grey(offsets, n, wi, wo, fr, albedo: np.ndarray, eta: float = ETA_S
     return out
 
 
-def blinn_phong_fit(off, n_s, wi, wo, fs, cfg: dict):
-    """Eq. 14 with the Blinn-Phong lobe, or, with ``cfg["blinn_phong"]`` off, a fit declined for every
-    lumitexel (NaN, status -1 as for an unusable lumitexel): the per-region choice then has
-    Torrance-Sparrow alone."""
-    if cfg["blinn_phong"]:
-        return fit_brdf_ragged(off, n_s, wi, wo, fs, model="blinn_phong", eta=cfg["eta"],
-                               n_grid=int(cfg["brdf_grid"]))
-    V = len(off) - 1
-    nan = np.full(V, np.nan)
-    return BrdfFit("blinn_phong", nan, nan.copy(), nan.copy(), np.full(V, -1, np.int8),
-                   np.zeros(V, np.int32))
-
-
-def _fit_fields(prefix: str, fit, usable: np.ndarray, V: int) -> dict:
-    out = {f"{prefix}_rho_s": np.full(V, np.nan), f"{prefix}_shape": np.full(V, np.nan),
-           f"{prefix}_rms": np.full(V, np.nan), f"{prefix}_status": np.full(V, -1, np.int8),
-           f"{prefix}_n": np.zeros(V, np.int32)}
-    out[f"{prefix}_rho_s"][usable] = fit.rho_s[usable]
-    out[f"{prefix}_shape"][usable] = fit.shape_param[usable]
-    out[f"{prefix}_rms"][usable] = fit.rms[usable]
-    out[f"{prefix}_status"][usable] = fit.status[usable]
-    out[f"{prefix}_n"][usable] = fit.n_samples[usable]
-    return out
+def blinn_phong_fit(off, n_s, wi, wo, fs, usable: np.ndarray, cfg: dict) -> LobeFits:
+    """Eq. 14 with the Blinn-Phong lobe at the ``usable`` lumitexels, or, with ``cfg["blinn_phong"]`` off,
+    a fit declined for every lumitexel (NaN, status -1 as for an unusable lumitexel): the per-region
+    choice then has Torrance-Sparrow alone."""
+    if not cfg["blinn_phong"]:
+        return LobeFits.declined(len(off) - 1)
+    return LobeFits.of(fit_brdf_ragged(off, n_s, wi, wo, fs, model="blinn_phong", eta=cfg["eta"],
+                                       n_grid=int(cfg["brdf_grid"])), usable)
 
 
 def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | None = None,
-                       lumitexels=None) -> dict:
+                       lumitexels=None) -> ChunkResult:
     """Run the per-lumitexel stages on vertices ``start:stop`` of a store.
 
     Parameters
@@ -164,13 +150,10 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
 
     Returns
     -------
-    dict of ndarray
-        Per vertex (n = stop - start): ``samples`` (n,), ``usable`` (n,),
-        ``ps_normals``/``ps_view`` (n, C, 3), ``ps_albedo``/``ps_rms`` (n, C), ``timings`` {name: seconds};
-        with ``first_pass_lobes`` (the default) also :func:`lobe_stage`'s ``albedo`` (n, 3), ``ts_*`` and
-        ``bp_*`` fit fields (n,; ``bp_*`` NaN where Blinn-Phong is not fitted),
-        ``micro``/``micro_hit`` (n, C, 3)/(n, C) and the pooled uniform-fit samples ``pool_vertex`` (P,),
-        ``pool_n``/``pool_wi``/``pool_wo`` (P, 3), ``pool_fs`` (P,).
+    ChunkResult
+        Per vertex (n = stop - start): ``samples``, ``usable`` and the :class:`Photometric` normals per
+        camera; with ``first_pass_lobes`` (the default) also :func:`lobe_stage`'s :class:`LobePass`
+        (else ``lobes`` is None).
     """
     cfg = {**DEFAULTS, **(settings or {})}
     eta = cfg["eta"]
@@ -184,21 +167,18 @@ def vertex_chunk_stage(store_path: str, start: int, stop: int, settings: dict | 
     C = len(store.cameras)
     ps = photometric_normals_ragged(lt.offsets, lt.camera, C, lt.normals, lt.wi, lt.wo, lt.fr, eta=eta,
                                     n_outer=int(cfg["photometric_rounds"]))
-    out = {"samples": counts.astype(np.int32), "usable": usable, "ps_normals": ps.normals, "ps_view": ps.view,
-           "ps_albedo": ps.albedo, "ps_rms": ps.rms}
-    t_normals = time.perf_counter() - t
-    timings = {"read_s": t_read, "albedo_s": 0.0, "brdf_s": 0.0, "normals_s": t_normals}
+    out = ChunkResult(counts.astype(np.int32), usable, Photometric(ps.normals, ps.view, ps.albedo, ps.rms))
+    timings = ChunkTimings(read_s=t_read, normals_s=time.perf_counter() - t)
     if cfg["first_pass_lobes"]:
-        lobes = lobe_stage(lt.offsets, counts, lt.sample_normals(), lt.normals, lt.wi, lt.wo, lt.camera, C,
-                           lt.fr, usable, start, cfg)
-        for key, seconds in lobes.pop("timings").items():
-            timings[key] += seconds
-        out.update(lobes)
-    out["timings"] = timings
+        out.lobes, lobe_timings = lobe_stage(lt.offsets, counts, lt.sample_normals(), lt.normals, lt.wi, lt.wo,
+                                             lt.camera, C, lt.fr, usable, start, cfg)
+        timings = timings + lobe_timings
+    out.timings = timings
     return out
 
 
-def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable, start: int, cfg: dict) -> dict:
+def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable, start: int,
+               cfg: dict) -> tuple[LobePass, ChunkTimings]:
     """Albedo (Eq. 9, refined), the Torrance-Sparrow and Blinn-Phong lobes (Eq. 14), the per-view
     micro-normals and the uniform fits' pool of one chunk's ragged samples, on the normals ``n_s`` (S, 3)
     per sample (``n_v`` (n, 3) per lumitexel, the micro-normals' diffuse normal); ``counts`` (n,) are the
@@ -209,9 +189,11 @@ def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable
 
     Returns
     -------
-    dict
-        ``albedo`` (n, 3), the ``ts_*`` and ``bp_*`` fields (n,), ``micro``/``micro_hit`` (n, C, 3)/(n, C),
-        ``pool_vertex`` (P,), ``pool_n``/``pool_wi``/``pool_wo`` (P, 3), ``pool_fs`` (P,) and ``timings``.
+    LobePass
+        ``albedo`` (n, 3), ``ts`` and ``bp`` :class:`LobeFits`, ``micro``/``micro_hit`` (n, C, 3)/(n, C)
+        and the uniform fits' :class:`SamplePool`.
+    ChunkTimings
+        Of the albedo, the lobes and the micro-normals.
     """
     eta = cfg["eta"]
     V = len(off) - 1
@@ -235,57 +217,16 @@ def lobe_stage(off, counts, n_s, n_v, wi, wo, camera, n_cameras: int, fr, usable
         albedo = refine_albedo_ragged(off, n_s, wi, wo, fr, albedo, ts.rho_s, ts.shape_param,
                                       usable & (ts.status == FitStatus.FITTED), eta, geometry=geo)
     del geo, terms
-    out = {"albedo": albedo}
-    out.update(_fit_fields("ts", ts, usable, V))
-    out.update(_fit_fields("bp", blinn_phong_fit(off, n_s, wi, wo, fs, cfg), usable, V))
+    ts_fits = LobeFits.of(ts, usable)
+    bp_fits = blinn_phong_fit(off, n_s, wi, wo, fs, usable, cfg)
     t_brdf = time.perf_counter() - t
     t = time.perf_counter()
     micro, hit = micro_normals_ragged(off, camera, n_cameras, wi, wo, fs, n_v, cfg["micro_max_deg"])
-    out.update({"micro": micro, "micro_hit": hit})
     t_micro = time.perf_counter() - t
     stride = max(1, int(cfg["uniform_stride"]))
     pick = usable & ((np.arange(start, start + V) % stride) == 0)
     vid = np.repeat(np.arange(V), np.diff(off))
     take = np.nonzero(pick[vid] & np.isfinite(fs))[0]
-    out.update({"pool_vertex": (start + vid[take]).astype(np.int64), "pool_n": n_s[take],
-                "pool_wi": wi[take], "pool_wo": wo[take], "pool_fs": fs[take]})
-    out["timings"] = {"albedo_s": t_albedo, "brdf_s": t_brdf, "normals_s": t_micro}
-    return out
-
-
-class ChunkMerge:
-    """The chunk results of a face gathered as they come: per-vertex arrays written into face-sized arrays
-    (so the chunks' copies are freed at once, and a merge never holds the face's results twice), the
-    variable-length ``pool_*`` arrays concatenated at the end in vertex order, timings summed.
-
-    Parameters
-    ----------
-    n_vertices : int
-    """
-
-    def __init__(self, n_vertices: int):
-        self.n = int(n_vertices)
-        self.arrays, self.pools, self.timings = {}, {}, {}
-
-    def add(self, start: int, stop: int, result: dict) -> None:
-        """Add the result of the chunk of vertices ``start:stop`` (chunks in any order)."""
-        for key, val in result.items():
-            if key == "timings":
-                for k, sec in val.items():
-                    self.timings[k] = self.timings.get(k, 0.0) + float(sec)
-            elif key.startswith("pool_"):
-                self.pools.setdefault(key, {})[start] = val
-            else:
-                if len(val) != stop - start:
-                    raise ValueError(f"chunk {start}:{stop} gave {key} for {len(val)} vertices")
-                if key not in self.arrays:
-                    self.arrays[key] = np.empty((self.n,) + val.shape[1:], val.dtype)
-                self.arrays[key][start:stop] = val
-
-    def result(self) -> dict:
-        """The merged dict (as the chunk results, for the whole face)."""
-        merged = dict(self.arrays)
-        for key, parts in self.pools.items():
-            merged[key] = np.concatenate([parts[s] for s in sorted(parts)])
-        merged["timings"] = dict(self.timings)
-        return merged
+    pool = SamplePool((start + vid[take]).astype(np.int64), n_s[take], wi[take], wo[take], fs[take])
+    return (LobePass(albedo, ts_fits, bp_fits, micro, hit, pool),
+            ChunkTimings(albedo_s=t_albedo, brdf_s=t_brdf, normals_s=t_micro))

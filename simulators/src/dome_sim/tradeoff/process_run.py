@@ -13,9 +13,9 @@ the subject of :mod:`dome_sim.tradeoff.subject`:
    settings, the face normals (Nehab-corrected; positions refined or not),
    the specular pass on the corrected normals or not, the uniform fits and
    the model choice per region, and the filling of declined fits: the
-   stages of ``dome process`` after its lumitexel stage, as bench/paper_scale.py
-   chains them (texture maps are not written: their cost does not depend on
-   these knobs);
+   stages of ``dome process`` after its lumitexel stage, run by the function
+   it runs them with (:func:`skin_model.pipeline.face_stage.process_face`)
+   (texture maps are not written: their cost does not depend on these knobs);
    ``process_cpu_s`` is the CPU time of the same (every thread; on a
    shared machine it moves less with the load than the wall time);
 4. errors at the vertices of a *reference* mesh (the densest grid of the
@@ -40,14 +40,11 @@ from scipy.spatial import cKDTree
 from dome_sim.tradeoff.subject import (BLACK, E_PER_COUNT, FRAME_RATE_HZ, READ_NOISE, SATURATION, Subject,
                                        raw_samples, unit)
 from skin_model.brdf import blinn_phong, torrance_sparrow
-from skin_model.fit import FitStatus
-from skin_model.fit.fill import fill_from_neighbours
 from skin_model.hdr import merge_hdr
-from skin_model.pipeline.chunk_stage import chunk_settings
 from skin_model.pipeline.chunks import LumitexelStore
-from skin_model.pipeline.face_stage import RHO_S_MAX, face_normals, select_models, specular_pass, uniform_fit
+from skin_model.pipeline.face_stage import FaceSettings, process_face
 from skin_model.pipeline.presets import Preset, stage_settings
-from skin_model.pipeline.scaleout import map_chunks
+from skin_model.pipeline.results import FaceResult
 
 LED_STEP = {150: 1, 75: 2, 38: 4}
 
@@ -113,6 +110,47 @@ def build_store(path: Path, subject: Subject, p: Preset, rng, block: int = 1024)
     return store, spent, cpu
 
 
+def run_stages(subject: Subject, store: LumitexelStore, p: Preset, folder: Path,
+               max_uniform_lumitexels: int) -> tuple[FaceResult, dict]:
+    """Stages 3-4 of ``dome process`` as it runs them (:func:`process_face`) with the preset's settings;
+    returns the face's results and the wall seconds of each stage."""
+    settings = FaceSettings(max_uniform_lumitexels=max_uniform_lumitexels, refine=p.refine_positions,
+                            specular_normals=p.specular_normals, stage=stage_settings(p))
+    t = time.perf_counter()
+    face = process_face(subject.mesh, store, folder, subject.truth["labels"], {}, settings, progress=lambda s: None)
+    wall = time.perf_counter() - t
+    stage = face.timings.as_dict()
+    times = {"chunk_stages_s": wall - sum(stage[k] for k in ("normals_s", "specular_pass_s", "brdf_s")),
+             "normals_s": stage["normals_s"], "specular_pass_s": stage["specular_pass_s"],
+             "uniform_selection_fill_s": stage["brdf_s"]}
+    return face, times
+
+
+def setting_errors(face: FaceResult, subject: Subject, reference: Subject, blinn_phong: bool) -> tuple[dict, float]:
+    """Errors at the reference mesh's vertices, from the nearest vertex of this one (module docstring, 4);
+    and the fraction of reference vertices evaluated."""
+    near = cKDTree(subject.mesh.vertices).query(reference.mesh.vertices)[1]
+    tr = reference.truth
+    rho_f, m_f = face.ts.rho_s, face.ts.shape
+    use = face.vertices.usable[near] & np.isfinite(rho_f[near]) & np.isfinite(m_f[near])
+    ang = np.degrees(np.arccos(np.clip(np.sum(face.normals.corrected[near] * tr["normals"], 1), -1, 1)))
+    idx = near[use]
+    errors = {
+        "albedo": float(np.nanmedian(np.abs(face.lobes.albedo[idx] / tr["albedo"][use] - 1))),
+        "rho_s": float(np.median(np.abs(rho_f[idx] / tr["rho_s"][use] - 1))),
+        "m": float(np.median(np.abs(m_f[idx] / tr["m"][use] - 1))),
+        "normal_deg": float(np.nanmedian(ang[use])),
+        "lobe_ts": float(np.median(lobe_error(tr["normals"][use], tr["rho_s"][use], tr["m"][use],
+                                              rho_f[idx], m_f[idx], "torrance_sparrow"))),
+    }
+    if blinn_phong:
+        bp = face.bp
+        good = use & np.isfinite(bp.rho_s[near]) & np.isfinite(bp.shape[near])
+        errors["lobe_bp"] = float(np.median(lobe_error(tr["normals"][good], tr["rho_s"][good], tr["m"][good],
+                                                       bp.rho_s[near[good]], bp.shape[near[good]], "blinn_phong")))
+    return errors, float(use.mean())
+
+
 def run_setting(subject: Subject, reference: Subject, p: Preset, folder: Path, seed: int = 0,
                 max_uniform_lumitexels: int = 4096) -> dict:
     """One setting end to end (module docstring); times in seconds, errors as medians."""
@@ -123,54 +161,15 @@ def run_setting(subject: Subject, reference: Subject, p: Preset, folder: Path, s
     times = {}
     store, times["hdr_and_store_s"], cpu_hdr = build_store(folder / "lumitexels.zarr", subject, p, rng)
     cpu0 = time.process_time()
-    t = time.perf_counter()
     counts = store.samples()
-    settings = {**stage_settings(p),
-                **chunk_settings(counts, max_uniform_lumitexels, first_pass_lobes=p.specular_normals == "mesh")}
-    r = map_chunks(store, settings)
-    times["chunk_stages_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    nrm = face_normals(subject.mesh, r, p.refine_positions)
-    times["normals_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    r = specular_pass(store, folder, r, nrm, settings, p.specular_normals)
-    times["specular_pass_s"] = time.perf_counter() - t
-    t = time.perf_counter()
-    uniform_fit(r, np.ones(len(r["pool_fs"]), bool))
-    select_models(r, subject.truth["labels"], {})
-    ok = (r["ts_status"] == FitStatus.FITTED) & (r["ts_rho_s"] <= RHO_S_MAX["ts"])
-    rho_f, _ = fill_from_neighbours(nrm["avg"], r["ts_rho_s"], ok)
-    m_f, _ = fill_from_neighbours(nrm["avg"], r["ts_shape"], ok, log=True)
-    bp = None
-    if p.blinn_phong:
-        ok_bp = (r["bp_status"] == FitStatus.FITTED) & (r["bp_rho_s"] <= RHO_S_MAX["bp"])
-        bp = (fill_from_neighbours(nrm["avg"], r["bp_rho_s"], ok_bp)[0],
-              fill_from_neighbours(nrm["avg"], r["bp_shape"], ok_bp, log=True)[0])
-    times["uniform_selection_fill_s"] = time.perf_counter() - t
+    face, stage_times = run_stages(subject, store, p, folder, max_uniform_lumitexels)
+    times.update(stage_times)
     process_s = float(sum(times.values()))
     process_cpu_s = cpu_hdr + time.process_time() - cpu0
     shutil.rmtree(folder / "lumitexels.zarr", ignore_errors=True)
     shutil.rmtree(folder / "pass_normals.zarr", ignore_errors=True)
-
-    # errors at the reference mesh's vertices, from the nearest vertex of this one
-    near = cKDTree(subject.mesh.vertices).query(reference.mesh.vertices)[1]
-    tr = reference.truth
-    use = r["usable"][near] & np.isfinite(rho_f[near]) & np.isfinite(m_f[near])
-    ang = np.degrees(np.arccos(np.clip(np.sum(nrm["corrected"][near] * tr["normals"], 1), -1, 1)))
-    idx = near[use]
-    errors = {
-        "albedo": float(np.nanmedian(np.abs(r["albedo"][idx] / tr["albedo"][use] - 1))),
-        "rho_s": float(np.median(np.abs(rho_f[idx] / tr["rho_s"][use] - 1))),
-        "m": float(np.median(np.abs(m_f[idx] / tr["m"][use] - 1))),
-        "normal_deg": float(np.nanmedian(ang[use])),
-        "lobe_ts": float(np.median(lobe_error(tr["normals"][use], tr["rho_s"][use], tr["m"][use],
-                                              rho_f[idx], m_f[idx], "torrance_sparrow"))),
-    }
-    if bp is not None:
-        good = use & np.isfinite(bp[0][near]) & np.isfinite(bp[1][near])
-        errors["lobe_bp"] = float(np.median(lobe_error(tr["normals"][good], tr["rho_s"][good], tr["m"][good],
-                                                       bp[0][near[good]], bp[1][near[good]], "blinn_phong")))
+    errors, evaluated = setting_errors(face, subject, reference, p.blinn_phong)
     return {"vertices": len(subject.mesh.vertices), "samples_median": float(np.median(counts)),
             "process_s": process_s, "process_cpu_s": float(process_cpu_s), "seconds": times,
             "capture_s": len(led_subset(p.leds)) * len(p.exposures_us) / FRAME_RATE_HZ,
-            "evaluated_fraction": float(use.mean()), "errors": errors}
+            "evaluated_fraction": evaluated, "errors": errors}
