@@ -73,6 +73,10 @@ def test_presets_map_to_the_stage_settings_and_process_options():
     opts = process_options(preset("accurate"))
     assert opts["refine"] is True and opts["specular_normals"] == "diffuse"
     assert opts["stage_settings"]["albedo_refine_iterations"] == 2
+    # what summary.json records of the preset: its name and every knob; a preset of no name has none
+    assert opts["preset"]["name"] == "accurate" and opts["preset"]["albedo_refine"] == 2
+    assert opts["preset"].keys() == {"name"} | preset("accurate").as_dict().keys()
+    assert process_options(Preset(brdf_grid=5))["preset"]["name"] is None
     with pytest.raises(ValueError, match="no preset 'quick'"):
         preset("quick")
     with pytest.raises(ValueError, match="leds must be"):
