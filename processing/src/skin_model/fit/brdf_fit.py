@@ -29,7 +29,6 @@ from dataclasses import dataclass
 
 import numpy as np
 from ..brdf.fresnel import ETA_SKIN
-from ..ragged import dense_to_ragged
 from . import kernels
 from .result import BrdfFit, FitStatus
 
@@ -135,9 +134,17 @@ def fit_brdf(n, wi, wo, fs, model: str = "torrance_sparrow", eta: float = ETA_SK
         n, wi, wo = to_sample_frames(n, wi, wo)
         fs = np.where(np.isfinite(wi[..., 0]) & np.isfinite(wo[..., 0]), fs, np.nan)
     n, wi, wo, fs, code, x_lo, x_hi, cos_max = _inputs(n, wi, wo, fs, model, bounds, max_angle_deg)
-    offsets, n_s, wi_s, wo_s, fs_s = dense_to_ragged(n, wi, wo, fs)
-    return fit_brdf_ragged(offsets, n_s, wi_s, wo_s, fs_s, model, eta, max_angle_deg=max_angle_deg, bounds=bounds,
-                           min_samples=min_samples, min_explained=min_explained, n_grid=n_grid, xtol=xtol)
+    if n_grid < 3:
+        raise ValueError(f"n_grid must be at least 3, got {n_grid}")
+    # the dense kernel computes each sample's terms where it gathers them: packing the samples ragged
+    # first (dense_to_ragged, then lobe_terms) made this call 2.4x slower for the same numbers
+    n_vert = fs.shape[0]
+    rho_s, shape, rms = np.empty(n_vert), np.empty(n_vert), np.empty(n_vert)
+    status = np.empty(n_vert, dtype=np.int8)
+    n_used = np.empty(n_vert, dtype=np.int32)
+    kernels.fit_dense_lumitexels(code, n, wi, wo, fs, float(eta), cos_max, x_lo, x_hi, int(n_grid), float(xtol),
+                                 int(max(min_samples, 1)), float(min_explained), rho_s, shape, rms, status, n_used)
+    return BrdfFit(model, rho_s, shape, rms, status, n_used)
 
 
 def lobe_terms(n, wi, wo, model: str = "torrance_sparrow", eta: float = ETA_SKIN,

@@ -264,6 +264,42 @@ def ts_terms_from_geometry(cos_i, cos_o, ts_p, ts_t, cos_max, a, q, cos_i_out):
             q[k] = ts_t[k]
 
 
+@njit(cache=True)
+def put_sample(u, v, qq, count, a_k, q_k, y_k):
+    """Store a weighted sample as entry ``count`` of the working set (``u = A y, v = A^2, q``); ``count + 1``."""
+    u[count] = a_k * y_k
+    v[count] = a_k * a_k
+    qq[count] = q_k
+    return count + 1
+
+
+@njit(cache=True)
+def fit_gathered(model, u, v, qq, count, s_yy, q_min, x_lo, x_hi, n_grid, xtol, min_samples, min_explained):
+    """Eq. 14's fit of one lumitexel from its gathered weighted samples; ``(rho_s, shape, rms, status)``.
+
+    ``u = A y``, ``v = A^2`` and ``q`` of the first ``count`` entries are the samples of weight > 0,
+    ``s_yy = sum y^2`` over them, ``q_min`` their smallest ``q``. Reorders ``u, v, qq`` and shifts ``qq``.
+    """
+    if count < min_samples:
+        return np.nan, np.nan, np.nan, _TOO_FEW_SAMPLES
+    for k in range(count):
+        qq[k] -= q_min
+    x, s_ya, s_aa, at_bound = search(model, u, v, qq, count, x_lo, x_hi, n_grid, xtol)
+    if s_ya <= 0.0 or s_aa <= 0.0 or s_yy <= 0.0:
+        return 0.0, np.nan, math.sqrt(s_yy / count), _NO_HIGHLIGHT
+    explained = s_ya * s_ya / s_aa
+    rms = math.sqrt(max(s_yy - explained, 0.0) / count)
+    # closed-form rho_s, undoing the q_min shift and the scale s
+    log_rho = math.log(s_ya / s_aa) - log_scale(model, x) + lam_of(model, x) * q_min
+    if at_bound or log_rho > 700.0:
+        code = _ILL_CONDITIONED
+    elif explained < min_explained * s_yy:
+        code = _NO_HIGHLIGHT
+    else:
+        code = _FITTED
+    return math.exp(min(log_rho, 700.0)), math.exp(x), rms, code  # rho_s, m or n
+
+
 @njit(parallel=True, cache=True, nogil=True)
 def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
                    min_samples, min_explained, rho_s, shape, rms, status, n_used):
@@ -287,12 +323,8 @@ def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
     for i in prange(n_vert):
         s0 = offsets[i]
         n_samp = offsets[i + 1] - s0
-        u = np.empty(n_samp)
-        v = np.empty(n_samp)
-        qq = np.empty(n_samp)
-        count = 0
-        s_yy = 0.0
-        q_min = np.inf
+        u, v, qq = np.empty(n_samp), np.empty(n_samp), np.empty(n_samp)
+        count, s_yy, q_min = 0, 0.0, np.inf
         for k in range(s0, s0 + n_samp):
             f_k = fs[k]
             if not math.isfinite(f_k):
@@ -301,40 +333,42 @@ def fit_lumitexels(model, offsets, a, q, cos_i, fs, x_lo, x_hi, n_grid, xtol,
             if a_k <= 0.0:
                 continue
             y_k = f_k * cos_i[k]  # Weyrich 2006, Eq. 14: residual on fs cos(theta_i)
-            u[count] = a_k * y_k
-            v[count] = a_k * a_k
-            qq[count] = q[k]
             s_yy += y_k * y_k
             q_min = min(q_min, q[k])
-            count += 1
+            count = put_sample(u, v, qq, count, a_k, q[k], y_k)
         n_used[i] = count
-        if count < min_samples:
-            rho_s[i] = np.nan
-            shape[i] = np.nan
-            rms[i] = np.nan
-            status[i] = _TOO_FEW_SAMPLES
-            continue
-        for k in range(count):
-            qq[k] -= q_min
-        x, s_ya, s_aa, at_bound = search(model, u, v, qq, count, x_lo, x_hi, n_grid, xtol)
-        if s_ya <= 0.0 or s_aa <= 0.0 or s_yy <= 0.0:
-            rho_s[i] = 0.0
-            shape[i] = np.nan
-            rms[i] = math.sqrt(s_yy / count)
-            status[i] = _NO_HIGHLIGHT
-            continue
-        explained = s_ya * s_ya / s_aa
-        rms[i] = math.sqrt(max(s_yy - explained, 0.0) / count)
-        # closed-form rho_s, undoing the q_min shift and the scale s
-        log_rho = math.log(s_ya / s_aa) - log_scale(model, x) + lam_of(model, x) * q_min
-        rho_s[i] = math.exp(min(log_rho, 700.0))
-        shape[i] = math.exp(x)  # m or n
-        if at_bound or log_rho > 700.0:
-            status[i] = _ILL_CONDITIONED
-        elif explained < min_explained * s_yy:
-            status[i] = _NO_HIGHLIGHT
-        else:
-            status[i] = _FITTED
+        rho_s[i], shape[i], rms[i], status[i] = fit_gathered(model, u, v, qq, count, s_yy, q_min, x_lo, x_hi,
+                                                             n_grid, xtol, min_samples, min_explained)
+
+
+@njit(parallel=True, cache=True, nogil=True)
+def fit_dense_lumitexels(model, n, wi, wo, fs, eta, cos_max, x_lo, x_hi, n_grid, xtol,
+                         min_samples, min_explained, rho_s, shape, rms, status, n_used):
+    """:func:`fit_lumitexels` of dense lumitexels, each sample's terms computed where it is gathered.
+
+    ``n`` (V, 3), ``wi, wo`` (V, K, 3), ``fs`` (V, K) with NaN for a missing sample. The terms are
+    :func:`sample_terms`, the arithmetic of :func:`ragged_sample_terms`, so the fit is bit-identical to
+    :func:`fit_lumitexels` on the same samples packed ragged; it only skips the packing and the (S,)
+    term arrays, which cost more than the fit itself (``dome bench brdf``, docs/performance.md).
+    """
+    n_vert, n_samp = fs.shape
+    for i in prange(n_vert):
+        u, v, qq = np.empty(n_samp), np.empty(n_samp), np.empty(n_samp)
+        count, s_yy, q_min = 0, 0.0, np.inf
+        for k in range(n_samp):
+            f_k = fs[i, k]
+            if not math.isfinite(f_k):
+                continue  # missing sample
+            a_k, q_k, cos_i = sample_terms(model, n, wi, wo, i, k, eta, cos_max)
+            if a_k <= 0.0:
+                continue
+            y_k = f_k * cos_i  # Weyrich 2006, Eq. 14: residual on fs cos(theta_i)
+            s_yy += y_k * y_k
+            q_min = min(q_min, q_k)
+            count = put_sample(u, v, qq, count, a_k, q_k, y_k)
+        n_used[i] = count
+        rho_s[i], shape[i], rms[i], status[i] = fit_gathered(model, u, v, qq, count, s_yy, q_min, x_lo, x_hi,
+                                                             n_grid, xtol, min_samples, min_explained)
 
 
 @njit(parallel=True, cache=True, nogil=True)
