@@ -17,6 +17,8 @@ SciPy runs on a subset (``--scipy-lumitexels``) to keep the bench short;
 errors are compared on that subset only, and the output says so. numba
 compilation is excluded (one warm-up call first), ours is the median of
 three runs, SciPy is timed once; the thread count is printed.
+``--against REV`` adds an earlier commit's ``fit_brdf`` timed beside today's
+on the same inputs (:mod:`skin_model.bench.against`).
 
 References
 ----------
@@ -43,6 +45,11 @@ def add_arguments(parser) -> None:
     parser.add_argument("--seed", type=int, default=0, help="random seed of the synthetic data")
     parser.add_argument("--scipy-lumitexels", type=int, default=200,
                         help="lumitexels given to the SciPy peers (default 200, a subset)")
+    parser.add_argument("--against", metavar="REV", default=None,
+                        help="also time REV's fit_brdf (a git revision of this checkout) beside today's, each "
+                             "in its own process on the same inputs, alternating, and print the paired ratio")
+    parser.add_argument("--against-rounds", type=int, default=3,
+                        help="alternating rounds of --against (default 3; each times 3 calls per tree)")
 
 
 def _ts_numpy(n, wi, wo, eta):
@@ -161,4 +168,18 @@ def run(args) -> dict:
           f"{result['speedup_vs_scipy_precomputed']:.0f}x; error ratio (ours/slsqp) "
           f"{result['error_ratio_vs_scipy']:.3f}; {rate:.0f} lumitexels/s, "
           f"{result['implied_s_for_800k']:.0f} s for {FACE_LUMITEXELS:,} lumitexels", file=out)
+    if getattr(args, "against", None):
+        result["against"] = _against(args, data, eta, out)
     return result
+
+
+def _against(args, data, eta, out) -> dict:
+    """``--against REV``: REV's fitter and today's, paired (:mod:`skin_model.bench.against`)."""
+    from .against import paired
+
+    pair = paired(args.against, data, eta, rounds=args.against_rounds)
+    print(f"against {pair['rev']} ({pair['commit'][:10]}), {pair['rounds']} alternating rounds in fresh processes: "
+          f"{pair['lumitexels_per_s_rev']:.0f} -> {pair['lumitexels_per_s_today']:.0f} lumitexels/s, "
+          f"today {pair['speedup_vs_rev']:.2f}x REV in wall time, {pair['speedup_vs_rev_cpu']:.2f}x in CPU time; "
+          f"rho_s differs by at most {pair['rho_s_max_rel_diff']:.1e} (relative)", file=out)
+    return pair
