@@ -98,15 +98,23 @@ def test_the_dipole_at_r_to_zero_and_sigma_a_to_zero_stays_finite():
         assert np.all(np.isfinite(w)) and np.all(w >= 0), (sa, w)
 
 
-def test_a_profile_fit_on_garbage_returns_a_status_not_nan():
+@pytest.mark.parametrize("kind", ["zero", "nan", "negative"])
+def test_a_profile_fit_declines_a_profile_with_no_positive_reflectance(kind):
+    # R(r) of zero, NaN or below zero has no logarithm: not one fiber is usable, so the fit must decline
+    # (too few points) with NaN coefficients, never fit the absolute value or return numbers
     r = np.linspace(1, 8, 28)
-    for refl in (np.zeros(28), np.full(28, np.nan), -np.ones(28), np.ones(28)):
-        fit = sm.fit_dipole(r, refl, ETA)
-        ok = np.asarray(fit.status) == 0
-        assert not np.any(ok & ~np.isfinite(np.asarray(fit.sigma_tr)))
-        if not np.all(ok):
-            continue
-        assert np.all(np.isfinite(fit.sigma_tr))
+    refl = {"zero": np.zeros(28), "nan": np.full(28, np.nan), "negative": -np.ones(28)}[kind]
+    fit = sm.fit_dipole(r, refl, ETA)
+    assert int(fit.status) == int(sm.FitStatus.TOO_FEW_SAMPLES), fit.messages
+    for name in ("sigma_a", "sigma_s_prime", "sigma_tr"):
+        assert np.isnan(getattr(fit, name)), name
+
+
+def test_a_profile_fit_of_a_flat_profile_is_not_called_fitted():
+    # a dipole's R(r) falls with r at any sigma_a, sigma_s' (a point source's profile): a flat R(r) is
+    # no dipole, so the fit may end at a bound or not converge, but may not report success
+    fit = sm.fit_dipole(np.linspace(1, 8, 28), np.ones(28), ETA)
+    assert int(fit.status) != int(sm.FitStatus.FITTED), fit.messages
 
 
 def _lumitexel(n_samples, rho_s=0.1, m=0.2, rng=None):
@@ -127,15 +135,17 @@ def test_a_lumitexel_with_fewer_samples_than_it_needs_gets_a_status(n_samples):
     assert not (np.isfinite(fit.rho_s[0]) and int(fit.status[0]) == 0)
 
 
-def test_fits_at_the_ends_of_the_roughness_range_are_finite_or_declined():
-    for m in (0.02, 1.5):
-        wi, wo, fs = _lumitexel(900, 0.1, m)
-        fit = sm.fit_brdf(N[None], wi, wo, fs)
-        status = int(fit.status[0])
-        if status == int(sm.FitStatus.FITTED):
-            assert np.isfinite(fit.rho_s[0]) and np.isfinite(fit.m[0]) and fit.m[0] > 0
-        else:
-            assert status in {int(s) for s in sm.FitStatus}
+@pytest.mark.parametrize("m", [0.02, 1.5])
+def test_fits_at_the_ends_of_the_roughness_range_recover_the_lobe(m):
+    # noiseless samples of the exact Eq. 12 lobe, m inside the bounds (0.01, 2) but near their ends: the
+    # optimum of Eq. 14 is the truth, found to the search's tolerance (xtol 1e-4 in log m, so 1e-4
+    # relative in m; rho_s follows it through the closed form), and the fit must say FITTED
+    wi, wo, fs = _lumitexel(900, 0.1, m)
+    fit = sm.fit_brdf(N[None], wi, wo, fs)
+    assert int(fit.status[0]) == int(sm.FitStatus.FITTED)
+    np.testing.assert_allclose(fit.m[0], m, rtol=1e-3)
+    np.testing.assert_allclose(fit.rho_s[0], 0.1, rtol=1e-3)
+    assert fit.rms[0] < 1e-6 * np.sqrt(np.nanmean(fs**2))   # exact model: nothing left unexplained
 
 
 @pytest.mark.parametrize("kind", ["black", "saturated"])
@@ -147,6 +157,6 @@ def test_hdr_merge_of_all_black_or_all_saturated_pixels_says_so(kind):
         # No light: zero radiance (or NaN = no usable exposure), never negative or infinite.
         assert np.all(np.isnan(out) | ((out >= 0) & np.isfinite(out)))
     else:
-        # Saturated in every exposure: no usable measurement, which is NaN by contract.
-        assert np.all(np.isnan(out) | np.isfinite(out))
-        assert not np.any(np.isinf(out))
+        # Saturated in every exposure: no usable measurement, which is NaN by contract (a finite value
+        # would be a radiance the pixel never measured)
+        assert np.all(np.isnan(out))

@@ -44,6 +44,14 @@ def test_grazing_view_at_89_99_degrees():
     cam = rp.look_at_camera((400.0 * np.sin(t), 0.0, 400.0 * np.cos(t)), size=24, focal=400.0)
     r = render_face(model, rp.scene(cam, [_grazing_light(89.99)], subsurface=True, subsurface_samples=4))
     _finite(r)
+    # edge-on, the 80 mm plane still covers a row of pixels, and they are lit: light and view at 89.99 deg
+    # on the same side (no mirror direction, so no specular at m = 0.01), a diffuse of the albedo's colour
+    assert r.covered.any() and not r.covered.all()
+    assert np.all(r.image[~r.covered] == 0.0) and np.all(r.specular == 0.0)
+    seen = r.diffuse[r.covered]
+    assert np.all(seen > 0.0)
+    # the albedo (0.5, 0.4, 0.3) scales every path of the diffuse term alike; 1e-4: float32 output
+    np.testing.assert_allclose(seen / seen[:, 1:2], np.broadcast_to([1.25, 1.0, 0.75], seen.shape), rtol=1e-4)
 
 
 @pytest.mark.parametrize("exponent", [1.0, 1000.0, 10000.0])
