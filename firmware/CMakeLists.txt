@@ -33,6 +33,8 @@ set(FW_CORE_SOURCES
   ${CMAKE_CURRENT_SOURCE_DIR}/core/command.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/ledbank.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/safety.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/send.c
+  ${CMAKE_CURRENT_SOURCE_DIR}/core/shutdown.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/sequencer.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/exposure.c
   ${CMAKE_CURRENT_SOURCE_DIR}/core/pump.c

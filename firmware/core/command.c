@@ -7,6 +7,7 @@
 #include "ledbank.h"
 #include "proto_gen.h"
 #include "safety.h"
+#include "send.h"
 #include "sequencer.h"
 
 static struct {
@@ -19,19 +20,7 @@ static struct {
 void command_init(void)
 {
     memset(&link, 0, sizeof(link));
-}
-
-static void send_frame(uint8_t seq, const uint8_t *payload, size_t n)
-{
-    uint8_t out[FRAME_MAX];
-    size_t len = frame_encode(out, seq, payload, n);
-    if (len)
-        hal_write(out, len);
-}
-
-void command_send_async(const uint8_t *payload, size_t n)
-{
-    send_frame(link.next_seq, payload, n);
+    send_set_ack_seq(link.next_seq);
 }
 
 static void reply_error(struct fw_reply *r, uint8_t cmd_id, uint8_t code)
@@ -66,15 +55,16 @@ void command_frame(void *ctx, uint8_t seq, const uint8_t *payload, size_t n,
     if (seq == link.next_seq) {
         execute(payload, n, &link.last);
         link.next_seq++;
+        send_set_ack_seq(link.next_seq);
         link.last_crc = crc;
         link.have_last = 1;
-        send_frame(link.next_seq, link.last.buf, link.last.len);
+        send_message(link.last.buf, link.last.len);
     } else if (link.have_last && seq == (uint8_t)(link.next_seq - 1) &&
                crc == link.last_crc) {
-        send_frame(link.next_seq, link.last.buf, link.last.len);
+        send_message(link.last.buf, link.last.len);
     } else {
         uint8_t nak[MSG_NAK_LEN];
-        send_frame(link.next_seq, nak, msg_encode_nak(nak));
+        send_message(nak, msg_encode_nak(nak));
     }
 }
 

@@ -12,21 +12,12 @@
 #include <stddef.h>
 #include <stdint.h>
 
-#include "frame.h"
-
-/* Where a handler writes its response payload (msg id + fields). */
-struct fw_reply {
-    uint8_t buf[FRAME_MAX_PAYLOAD];
-    size_t len;
-};
+#include "send.h"   /* struct fw_reply: where a handler writes its answer */
 
 void command_init(void);
 
 /* frame_cb for frames from the host. */
 void command_frame(void *ctx, uint8_t seq, const uint8_t *payload, size_t n,
                    uint16_t crc);
-
-/* Sends an unprompted message (payload = msg id + fields). */
-void command_send_async(const uint8_t *payload, size_t n);
 
 #endif

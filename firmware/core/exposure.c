@@ -1,7 +1,7 @@
 #include "exposure.h"
 
-#include "command.h"
 #include "proto_gen.h"
+#include "send.h"
 
 enum { W_IDLE, W_ARMED, W_STARTED };
 
@@ -34,7 +34,7 @@ static void report(uint8_t line, uint64_t end_tick)
         .flags = w->flags,
     };
     w->state = W_IDLE;
-    command_send_async(buf, msg_encode_exposure_report(buf, &m));
+    send_message(buf, msg_encode_exposure_report(buf, &m));
 }
 
 static void close_window(uint8_t line)

@@ -9,6 +9,7 @@
 #include "pump.h"
 #include "safety.h"
 #include "sequencer.h"
+#include "shutdown.h"
 #include "sim_host.h"
 
 static struct frame_parser parser;
@@ -71,10 +72,7 @@ int fw_busy(void)
 
 void fw_all_off(void)
 {
-    uint64_t now = hal_ticks();
-    sequencer_stop(now);
-    ledbank_off(now);
-    pump_safe(now);
+    shutdown_run(hal_ticks());
 }
 
 uint32_t fw_rx_errors(void)

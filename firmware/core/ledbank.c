@@ -4,6 +4,7 @@
 #include "hal.h"
 #include "proto_gen.h"
 #include "safety.h"
+#include "shutdown.h"
 
 static struct {
     int active;           /* lit channel or -1 */
@@ -20,6 +21,7 @@ void ledbank_init(void)
     bank.flashed = 0;
     for (uint8_t ch = 0; ch < FW_N_LEDS; ch++)
         hal_set_led(ch, 0);
+    shutdown_register(SHUTDOWN_LEDS, ledbank_off);
 }
 
 void ledbank_off(uint64_t now)

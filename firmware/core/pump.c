@@ -1,9 +1,10 @@
 #include "pump.h"
 
-#include "command.h"
 #include "hal.h"
 #include "proto_gen.h"
 #include "safety.h"
+#include "send.h"
+#include "shutdown.h"
 
 /* PI gains, fixed point so the loop costs the same on any core.  The
  * plant near 5 kPa (firmware/sim/plant.c, and a small diaphragm pump
@@ -80,6 +81,7 @@ void pump_init(void)
     set_pwm(now, 0);
     set_vent(now, 1);
     set_source(now, 0);
+    shutdown_register(SHUTDOWN_PUMP, pump_safe);
 }
 
 void pump_safe(uint64_t now)
@@ -96,7 +98,7 @@ static void event(uint64_t now, uint8_t kind)
 {
     uint8_t buf[MSG_PUMP_EVENT_LEN];
     struct msg_pump_event m = {.event = kind, .vacuum_kpa_x100 = p.vacuum, .tick = now};
-    command_send_async(buf, msg_encode_pump_event(buf, &m));
+    send_message(buf, msg_encode_pump_event(buf, &m));
 }
 
 static void leak(uint64_t now, uint8_t kind, uint8_t reason)

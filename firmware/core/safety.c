@@ -1,12 +1,11 @@
 #include "safety.h"
 
-#include "command.h"
 #include "fw.h"
 #include "hal.h"
-#include "ledbank.h"
 #include "proto_gen.h"
-#include "pump.h"
-#include "sequencer.h"
+#include "pump.h"     /* the vacuum limit reads the pump's sensor */
+#include "send.h"
+#include "shutdown.h"
 
 static struct {
     uint8_t reason;           /* REASON_NONE while not latched */
@@ -51,13 +50,11 @@ void safety_shutdown(uint64_t now, uint8_t reason)
         return;
     s.reason = reason;
     /* Outputs first, report second: a full link must not delay the dark. */
-    sequencer_stop(now);
-    ledbank_off(now);
-    pump_safe(now);
+    shutdown_run(now);
     hal_trace_shutdown(now, proto_reason_name(reason));
     uint8_t buf[MSG_SHUTDOWN_LEN];
     struct msg_shutdown m = {.reason = reason};
-    command_send_async(buf, msg_encode_shutdown(buf, &m));
+    send_message(buf, msg_encode_shutdown(buf, &m));
 }
 
 static uint64_t heartbeat_expiry(void)

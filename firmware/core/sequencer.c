@@ -1,12 +1,13 @@
 #include "sequencer.h"
 
-#include "command.h"
 #include "exposure.h"
 #include "fw.h"
 #include "hal.h"
 #include "ledbank.h"
 #include "proto_gen.h"
 #include "safety.h"
+#include "send.h"
+#include "shutdown.h"
 
 struct step {
     uint32_t settle_us, exposure_us, period_us;
@@ -36,6 +37,7 @@ void sequencer_init(void)
     run.k = 0;
     run.triggers = 0;
     hal_set_triggers(0);
+    shutdown_register(SHUTDOWN_SEQUENCER, sequencer_stop);
 }
 
 static void triggers_set(uint16_t mask, uint64_t now)
@@ -81,7 +83,7 @@ static void report_frame(uint64_t end_tick)
         .end_tick = end_tick,
         .flags = run.flags,
     };
-    command_send_async(buf, msg_encode_frame_report(buf, &m));
+    send_message(buf, msg_encode_frame_report(buf, &m));
 }
 
 static void report_rise(void)
@@ -92,7 +94,7 @@ static void report_rise(void)
         .trigger_mask = plan[run.k].trigger_mask,
         .tick = run.rise_tick,
     };
-    command_send_async(buf, msg_encode_trigger_rise(buf, &m));
+    send_message(buf, msg_encode_trigger_rise(buf, &m));
 }
 
 static void step_event(uint64_t now)
@@ -138,7 +140,7 @@ static void step_event(uint64_t now)
             run.running = 0;
             uint8_t buf[MSG_PLAN_DONE_LEN];
             struct msg_plan_done m = {.n_steps = n_steps};
-            command_send_async(buf, msg_encode_plan_done(buf, &m));
+            send_message(buf, msg_encode_plan_done(buf, &m));
         } else {
             run.phase = PH_LED_ON;
         }
