@@ -5,6 +5,7 @@ import pytest
 
 from dome_calibration.lights import LightFitError, fit_lights
 from dome_calibration.targets import PlanarTarget
+from dome_sim.leds import LedModel
 from dome_sim.render.radiance import render_led
 from dome_sim.render.scenes import FluorilonTarget
 from dome_sim.rig import demo_rig
@@ -15,9 +16,10 @@ def _setup(n_leds=8):
     rig = demo_rig(n_leds=n_leds, n_cameras=3, size_px=64)
     cams = {c.name: PinholeCamera.from_json(c.geometry_json()) for c in rig.cameras}
     hdr = {}
+    leds = LedModel.from_rig(rig).isotropic()          # isotropic LEDs: the beam polynomial is 1
     for spec in rig.cameras:
         for led in rig.leds:
-            hdr[(spec.name, led.channel)] = spec.gain * render_led(FluorilonTarget(), spec, led)
+            hdr[(spec.name, led.channel)] = spec.gain * render_led(FluorilonTarget(), spec, leds, led.channel)
     positions = {l.channel: np.asarray(l.position_mm) for l in rig.leds}
     return rig, cams, hdr, positions
 

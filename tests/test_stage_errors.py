@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 
 from dome_sim.demo.day import DemoSettings, run_day
+from dome_sim.leds import LedModel
 from dome_sim.render.radiance import render_led
 from dome_sim.render.scenes import SphereSubject
 from dome_sim.sim_rig import paper_sim_rig
@@ -49,11 +50,12 @@ def test_every_stage_against_the_simulator_truth(tmp_path):
     rig = paper_sim_rig(settings.seed, settings.size_px, settings.n_leds)
     session = Session.open(session_path)
     cam = rig.cameras[0]
+    leds = LedModel.from_rig(rig, rig.seed)            # the beams the capture was lit by
     errs = []
     for led in rig.leds[:6]:
         frames, t_s = session.exposure_stack(cam.name, led.channel)
         hdr = merge_hdr(frames, t_s, cam.black_level, cam.saturation)
-        true = render_led(SphereSubject(), cam, led) * cam.gain
+        true = render_led(SphereSubject(), cam, leds, led.channel) * cam.gain
         ok = np.isfinite(hdr) & (true > 50.0)
         errs.append(np.abs(hdr[ok] / true[ok] - 1))
     assert np.median(np.concatenate(errs)) < 0.03

@@ -100,3 +100,21 @@ def test_plane_irradiance_is_towards_times_lamberts_cosine(leds):
         np.testing.assert_allclose(leds.plane_irradiance(channel, pts, normal, day=3.0), expect,
                                    rtol=1e-12, atol=1e-300)
         assert np.any(expect > 0)                     # the LED lights part of the plane
+
+
+def test_falloff_is_the_documented_formula_in_the_exported_frame(leds, tmp_path):
+    """cos(theta)^p (1 + a_u sin(theta) cos(phi) + a_v sin(theta) sin(phi)) from the truth file's
+    own parameters and frame, written here in angles: the compiled beam every scene uses."""
+    leds.save_truth(tmp_path / "leds.json")
+    truth = json.loads((tmp_path / "leds.json").read_text())["leds"]
+    for c in (0, 64, 149):
+        t = truth[c]
+        aim, u, v = (np.asarray(t[k]) for k in ("aim", "u", "v"))
+        assert abs(u @ aim) < 1e-12 and abs(v @ aim) < 1e-12 and np.allclose(np.cross(u, v), aim)
+        theta, phi = np.meshgrid(np.radians(np.linspace(0.0, 80.0, 9)), np.linspace(0.0, 2 * np.pi, 13))
+        d = (np.sin(theta) * np.cos(phi))[..., None] * u + (np.sin(theta) * np.sin(phi))[..., None] * v \
+            + np.cos(theta)[..., None] * aim
+        a_u, a_v = t["asymmetry"]
+        expect = np.cos(theta) ** t["exponent"] * (1 + a_u * np.sin(theta) * np.cos(phi)
+                                                   + a_v * np.sin(theta) * np.sin(phi))
+        np.testing.assert_allclose(leds.falloff(c, d.reshape(-1, 3)), expect.ravel(), rtol=1e-12, atol=1e-15)

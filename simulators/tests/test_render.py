@@ -7,7 +7,8 @@ import numpy as np
 from dome_sim.brdf_truth import fresnel_dielectric, skin_brdf
 from dome_sim.render.radiance import camera_rays, render_led
 from dome_sim.render.scenes import FluorilonTarget, SphereSubject, icosphere
-from dome_sim.rig import CameraSpec, LedSpec
+from dome_sim.leds import LedModel
+from dome_sim.rig import CameraSpec, LedSpec, Rig
 
 
 def test_fresnel_at_normal_incidence_and_grazing():
@@ -19,7 +20,8 @@ def test_fresnel_at_normal_incidence_and_grazing():
 def test_lambertian_target_radiance_is_rho_over_pi_times_irradiance():
     cam = CameraSpec("c", 0, (0.0, 0.0, 1000.0), (0.0, 0.0, 0.0), 800.0, 33, 33, gain=1.0)
     led = LedSpec(0, (300.0, 0.0, 400.0), (2.0e5, 1.0e5, 5.0e4))
-    img = render_led(FluorilonTarget(reflectance=0.99), cam, led)
+    leds = LedModel.from_rig(Rig(leds=[led], cameras=[cam], seed=1)).isotropic()
+    img = render_led(FluorilonTarget(reflectance=0.99), cam, leds, 0)
     # centre pixel looks at the origin; LED at distance 500 mm, cos(theta_i) = 400 / 500
     expect = 0.99 / math.pi * np.array(led.intensity) * 0.8 / 500.0**2
     np.testing.assert_allclose(img[16, 16], expect, rtol=1e-9)

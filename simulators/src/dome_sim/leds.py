@@ -31,7 +31,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
-from dome_sim.leds_kernel import plane_irradiance
+from dome_sim.leds_kernel import beam_profile, plane_irradiance
 from dome_sim.rig import LedSpec, Rig
 
 
@@ -122,15 +122,10 @@ class LedModel:
     def falloff(self, channel: int, directions: np.ndarray) -> np.ndarray:
         """Relative beam profile (N,) towards unit emission ``directions`` (N, 3); 1 on axis."""
         c = int(channel)
-        d = np.asarray(directions, float).reshape(-1, 3)
-        w = self.aim[c]
-        u, v = _local_frames(w[None])
-        cos_t = d @ w
-        front = cos_t > 0.0
-        ct = np.where(front, cos_t, 0.0)
-        lobe = ct ** self.exponent[c]
-        tilt = 1.0 + self.asymmetry[c, 0] * (d @ u[0]) + self.asymmetry[c, 1] * (d @ v[0])
-        return np.where(front, lobe * np.maximum(tilt, 0.0), 0.0)
+        d = np.ascontiguousarray(np.asarray(directions, float).reshape(-1, 3))
+        u, v = _local_frames(self.aim[c][None])
+        return beam_profile(d, self.aim[c].astype(float), u[0], v[0], float(self.exponent[c]),
+                            float(self.asymmetry[c, 0]), float(self.asymmetry[c, 1]))
 
     def intensity(self, channel: int, directions: np.ndarray, day: float = 0.0) -> np.ndarray:
         """Radiant intensity (N, 3) of LED ``channel`` in unit emission ``directions`` (N, 3)."""
@@ -169,13 +164,16 @@ class LedModel:
                 for c in range(self.n_leds)]
 
     def truth_json(self, day: float = 0.0) -> dict:
-        """Ground truth as JSON-able data: the formula, per-LED parameters, and ``day``'s drift."""
+        """Ground truth as JSON-able data: the formula, per-LED parameters (the frame (u, v, aim)
+        too), and ``day``'s drift."""
+        frames = _local_frames(self.aim)
         return {"model": "I = I0_c * drift(day) * cos(theta)^p * (1 + a_u sin(theta)cos(phi) "
                          "+ a_v sin(theta)sin(phi)); theta, phi in the LED frame (u, v, aim)",
                 "units": {"position_mm": "mm", "intensity0": "W/sr (simulator relative)"},
                 "seed": self.seed, "day": day,
                 "leds": [{"channel": c, "position_mm": self.position_mm[c].tolist(),
-                          "aim": self.aim[c].tolist(), "exponent": float(self.exponent[c]),
+                          "aim": self.aim[c].tolist(), "u": frames[0][c].tolist(), "v": frames[1][c].tolist(),
+                          "exponent": float(self.exponent[c]),
                           "asymmetry": self.asymmetry[c].tolist(),
                           "intensity0": self.intensity0[c].tolist(),
                           "drift": self.drift(c, day),

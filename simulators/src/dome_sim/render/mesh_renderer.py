@@ -37,6 +37,7 @@ from scipy.ndimage import gaussian_filter, map_coordinates
 
 from dome_sim.brdf_truth import fresnel_dielectric
 from dome_sim.leds import LedModel, _local_frames
+from dome_sim.leds_kernel import beam
 from dome_sim.rig import CameraSpec, Rig
 from dome_sim.subjects.maps import sample_texture
 from dome_sim.subjects.mesh import MeshSubject
@@ -121,13 +122,7 @@ def _shade(p, n, nm, wo, albedo, rho_s, m, eta, led, aim, axis_u, axis_v, expone
         d2 = tx * tx + ty * ty + tz * tz
         dist = math.sqrt(d2)
         wx, wy, wz = tx / dist, ty / dist, tz / dist
-        cos_beam = -(wx * aim[0] + wy * aim[1] + wz * aim[2])        # emission direction is -wi
-        beam = 0.0
-        if cos_beam > 0.0:
-            tilt = 1.0 - asym[0] * (wx * axis_u[0] + wy * axis_u[1] + wz * axis_u[2]) \
-                - asym[1] * (wx * axis_v[0] + wy * axis_v[1] + wz * axis_v[2])
-            beam = cos_beam ** exponent * max(tilt, 0.0)
-        irr = beam * vis[i] / d2                                       # I / d^2 per unit I0
+        irr = beam(wx, wy, wz, aim, axis_u, axis_v, exponent, asym[0], asym[1]) * vis[i] / d2   # I / d^2 / I0
         ci = n[i, 0] * wx + n[i, 1] * wy + n[i, 2] * wz
         co = n[i, 0] * wo[i, 0] + n[i, 1] * wo[i, 1] + n[i, 2] * wo[i, 2]
         for c in range(3):

@@ -1,17 +1,21 @@
 """Radiance images: what each camera sees of a scene under one LED.
 
-L(x, wo) = f_r(x, wi, wo) E(x, wi), with the LED as a point source of radiant
-intensity I: E = I cos(theta_i) / d^2 (inverse-square law).  The scene is
-static during a sequence, so each (camera, LED) image is rendered once and
-cached; the camera model then scales it by the exposure the controller
-actually gave.
+L(x, wo) = f_r(x, wi, wo) E(x, wi), with the LED a point source of radiant
+intensity I(w) in emission direction w: E = I(-wi) cos(theta_i) / d^2
+(inverse-square law).  I(w) is the LED's beam as :class:`dome_sim.leds.LedModel`
+models it (the one emission model of every scene, the mesh renderer's and the
+calibration rig's too), so the analytic scenes are lit as the calibration
+measures the LEDs.  The scene is static during a sequence, so each (camera,
+LED) image is rendered once and cached; the camera model then scales it by
+the exposure the controller actually gave.
 """
 
 from __future__ import annotations
 
 import numpy as np
 
-from dome_sim.rig import CameraSpec, LedSpec
+from dome_sim.leds import LedModel
+from dome_sim.rig import CameraSpec, Rig
 
 
 def camera_rays(cam: CameraSpec) -> tuple[np.ndarray, np.ndarray]:
@@ -25,32 +29,40 @@ def camera_rays(cam: CameraSpec) -> tuple[np.ndarray, np.ndarray]:
     return np.asarray(cam.position_mm, float), dirs
 
 
-def render_led(scene, cam: CameraSpec, led: LedSpec) -> np.ndarray:
-    """Radiance image (H, W, 3) of ``scene`` lit by ``led`` alone, seen by ``cam``."""
+def render_led(scene, cam: CameraSpec, leds: LedModel, channel: int, day: float = 0.0) -> np.ndarray:
+    """Radiance image (H, W, 3) of ``scene`` lit by LED ``channel`` of ``leds`` alone (its beam
+    and ``day``'s drift), seen by ``cam``."""
     origin, dirs = camera_rays(cam)
     hit, p, n = scene.intersect(origin, dirs)
-    to_led = np.asarray(led.position_mm, float) - p
-    d2 = np.sum(to_led**2, axis=-1)
-    wi = to_led / np.sqrt(d2)[..., None]
-    wo = -dirs
-    cos_i = np.clip(np.sum(n * wi, axis=-1), 0.0, None)
-    E = cos_i / d2                                         # per unit radiant intensity
-    f = scene.brdf(p, n, wi, wo)
-    L = f * (E[..., None] * np.asarray(led.intensity))
-    return np.where(hit[..., None], L, 0.0)
+    intensity, wi, d2 = leds.towards(channel, p[hit], day)
+    wo = -dirs[hit]
+    cos_i = np.clip(np.sum(n[hit] * wi, axis=-1), 0.0, None)
+    L = np.zeros(hit.shape + (3,))
+    L[hit] = scene.brdf(p[hit], n[hit], wi, wo) * (intensity * (cos_i / d2)[:, None])
+    return L
+
+
+def scene_leds(scene, rig: Rig) -> LedModel:
+    """The LEDs that light ``scene`` on ``rig``: the beams of :meth:`LedModel.from_rig` (the
+    calibration rig's, at the rig's seed), isotropic only for a scene whose ``effects`` leave
+    out ``beam_spread``."""
+    leds = LedModel.from_rig(rig, rig.seed)
+    return leds if "beam_spread" in getattr(scene, "effects", ("beam_spread",)) else leds.isotropic()
 
 
 class RadianceCache:
-    """Renders each (camera, LED) radiance image of the current scene once."""
+    """Renders each (camera, LED) radiance image of the current scene once, under ``leds``
+    (by default :func:`scene_leds`)."""
 
-    def __init__(self, scene, rig):
-        self.scene, self.rig = scene, rig
+    def __init__(self, scene, rig: Rig, leds: LedModel | None = None, day: float = 0.0):
+        self.scene, self.rig, self.day = scene, rig, day
+        self.leds = scene_leds(scene, rig) if leds is None else leds
         self._images: dict = {}
 
     def image(self, cam: CameraSpec, channel: int) -> np.ndarray:
         key = (cam.name, channel)
         if key not in self._images:
-            self._images[key] = render_led(self.scene, cam, self.rig.led(channel))
+            self._images[key] = render_led(self.scene, cam, self.leds, channel, self.day)
         return self._images[key]
 
 

@@ -26,7 +26,7 @@ class SphereSubject:
     rho_s: float = 0.6
     m: float = 0.35
     eta: float = 1.38
-    effects = ("specular", "noise", "saturation")
+    effects = ("specular", "beam_spread", "noise", "saturation")
 
     def intersect(self, origin: np.ndarray, dirs: np.ndarray):
         """Ray-sphere hits; ``dirs`` (..., 3) unit.  Returns (hit, point, normal)."""
@@ -59,7 +59,7 @@ class FluorilonTarget:
 
     reflectance: float = 0.99
     radius_mm: float = 150.0
-    effects = ("noise", "saturation")
+    effects = ("beam_spread", "noise", "saturation")
 
     def intersect(self, origin: np.ndarray, dirs: np.ndarray):
         dz = dirs[..., 2]
