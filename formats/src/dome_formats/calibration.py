@@ -17,6 +17,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 from pathlib import Path
 
+from dome_formats.declare import Document, Field
+
 CALIBRATION_DIR = "calibration"
 FAILED_SUFFIX = "-failed"
 
@@ -48,6 +50,41 @@ FIBER_SENSOR = CalibrationFile("fiber-sensor.json", "facedome.fiber-calibration/
                                "the file the fiber measurement reads")
 
 CALIBRATION_FILES = (LIGHTS, CAMERAS, RADIOMETRY, QC, FIBER_DAILY, FIBER_SENSOR)
+
+# ---- radiometry.json, as processing reads it (skin_model.radiometry.calibration_file)
+
+RADIOMETRY_CAMERA = Document("radiometry_camera", "One camera's raw counts to linear radiance", (
+    Field("black_level", "array", "raw code of no light, per colour channel", unit="DN", of="number"),
+    Field("response_b", "array", "b_1..b_J of the response y = sum_j b_j x^j (raw DN above black y of "
+                                 "linear counts x); b_1 = 1; `[1.0]` is a linear sensor", of="number"),
+    Field("usable_max_dn", "number", "the saturation threshold processing honours: a raw code at or above "
+                                     "that pixel of that exposure is left out of the HDR merge "
+                                     "(the manifest's `saturation` is the ADC's maximum, not this)",
+          unit="DN"),
+    Field("vignetting_k", "array", "k1, k2 of the flat field V(r) = 1 + k1 r^2 + k2 r^4, r = distance "
+                                   "from the centre over the half-diagonal; processing divides by V; "
+                                   "`[0, 0]` is none", of="number"),
+    Field("vignetting_centre_rc", "array", "the flat field's centre (row, column)", unit="px", of="number"),
+    Field("shape_hw", "array", "the frame size it was measured at (H, W); must be the session's",
+          unit="px", of="integer"),
+    Field("bit_depth", "integer", "ADC bits (the inverse response is tabulated for 2^bits codes)",
+          unit="bit", required=False),
+    Field("colour_matrix", "array", "3x3 M_c from this camera's linear, flat-fielded RGB to the set's "
+                                    "common colour space, its gain included (row-major, applied as "
+                                    "M_c @ rgb); null: M_ref / camera_gain (below)", of="array",
+          nullable=True, required=False),
+    Field("linearity_error", "number", "fit figure (EMVA 1288 linearity before correction); not used",
+          required=False),
+    Field("response_residual", "number", "fit figure; not used", required=False),
+    Field("vignetting_residual", "number", "fit figure; not used", required=False),
+), closed=False)
+
+RADIOMETRY_DOC = Document("radiometry", f"{RADIOMETRY.name}: the processing radiometry model", (
+    Field("schema", "string", "the file's schema", enum=(RADIOMETRY.schema,)),
+    Field("reference_camera", "string", "the lights' reference camera (lights.json `meta.reference_camera`)"),
+    Field("source", "string", "what wrote it", required=False),
+    Field("cameras", "map", "per camera name; every camera of a session must be here", of=RADIOMETRY_CAMERA),
+), closed=False)
 
 
 class SchemaVersionError(ValueError):

@@ -13,9 +13,9 @@ import re
 import sys
 from pathlib import Path
 
-from dome_formats.calibration import CALIBRATION_FILES
+from dome_formats.calibration import CALIBRATION_FILES, RADIOMETRY_DOC
 from dome_formats.declare import Document, json_schema, markdown_table
-from dome_formats.session import DOCUMENTS, LEDGER_LINE, MANIFEST, SCHEMA_ID
+from dome_formats.session import DOCUMENTS, LEDGER_LINE, MANIFEST, RAW_LAYOUT, SCHEMA_ID
 
 REPO = Path(__file__).resolve().parents[3]
 SCHEMA_PATH = REPO / "formats" / "schema" / "session.schema.json"
@@ -45,12 +45,14 @@ def _tables() -> dict[str, str]:
     walk(MANIFEST)
     for option in LEDGER_LINE.options:
         walk(option)
+    walk(RADIOMETRY_DOC)
     out = {}
     for name, doc in docs.items():
         out[name] = f"**{doc.name}**: {doc.title}\n\n{markdown_table(doc)}\n"
     rows = ["| file | schema | what it holds |", "| --- | --- | --- |"]
     rows += [f"| `{f.name}` | `{f.schema}` | {f.meaning} |" for f in CALIBRATION_FILES]
     out["calibration_files"] = "\n".join(rows) + "\n"
+    out["raw_zarr"] = "| | raw.zarr |\n| --- | --- |\n" + "".join(f"| {k} | {v} |\n" for k, v in RAW_LAYOUT)
     return out
 
 

@@ -37,6 +37,33 @@ SUBJECT_PREFIX, SESSION_PREFIX = "sub-", "ses-"
 SESSION_GLOB = f"{SUBJECT_PREFIX}*/{SESSION_PREFIX}*"
 SCHEMA_ID = "facedome.session/1"
 
+# raw.zarr as written and read (a producer outside this project writes exactly this)
+RAW_ZARR_FORMAT = 3
+RAW_DTYPE = "<u2"
+RAW_CODECS = ({"name": "bytes", "configuration": {"endian": "little"}},)
+
+
+def raw_chunk_key(step: int, frame_ndim: int) -> str:
+    """The chunk file of ``step`` under ``raw.zarr/<camera>/``: Zarr v3's default chunk key of a
+    chunk (1, H, W[, C]) at grid position (step, 0, 0[, 0])."""
+    return "/".join(["c", str(int(step))] + ["0"] * int(frame_ndim))
+
+
+RAW_LAYOUT = (
+    ("format", f"Zarr v{RAW_ZARR_FORMAT} (`zarr.json` with `zarr_format: {RAW_ZARR_FORMAT}`): the group "
+               f"`{RAW_DIR}`, one array per camera, named as in the manifest's `cameras`"),
+    ("shape", "`(n_steps, H, W, 3)` for a demosaiced colour camera (`channels: 3`), `(n_steps, H, W)` for "
+              "mono or raw Bayer (`channels: 1`); n_steps = the manifest's `steps`, frame i at index i"),
+    ("dtype", "`uint16`, raw sensor codes (black level included, nothing linearised)"),
+    ("chunks", "`(1, H, W[, 3])`: one chunk per frame, with Zarr v3's default chunk key encoding "
+               "(`/` separator), so frame `step` is the file `c/<step>/0/0/0` (colour) or `c/<step>/0/0` "
+               "(mono) under `raw.zarr/<camera>/`"),
+    ("codecs", "exactly one, `" + str(RAW_CODECS[0]["name"]) + "` with `endian: little` (no compressor, "
+               "no filter): a chunk file is the frame's bytes, row-major, `H * W * C * 2` bytes; "
+               "`crc32` in the frame's ledger line is zlib's CRC-32 of those bytes"),
+    ("fill_value", "0; a chunk file that exists without an `ok` line is not in the store"),
+)
+
 
 class LineStatus(str, Enum):
     """What a ledger line is: a frame event, a run document, or a note."""
@@ -92,7 +119,10 @@ CAMERA = Document("camera", "One camera as it was at capture", (
     Field("channels", "integer", "1 mono or raw Bayer, 3 demosaiced colour"),
     Field("bit_depth", "integer", "sensor bit depth", unit="bit"),
     Field("black_level", "integer", "raw value of no light", unit="DN"),
-    Field("saturation", "integer", "highest trustworthy raw value", unit="DN"),
+    Field("saturation", "integer", "the highest raw code the camera delivers (the ADC's maximum, 4095 at 12 "
+                                   "bits); `dome session validate` calls a frame with a larger code corrupt. "
+                                   "Processing does not use it: its saturation threshold is the calibration "
+                                   "set's radiometry.json `usable_max_dn`", unit="DN"),
 ))
 
 CONTROLLER = Document("controller", "The firmware that ran the session", (
@@ -113,7 +143,8 @@ OVERRIDE = Document("calibration_override", "A stale calibration accepted on pur
 
 CALIBRATION_REF = Document("calibration_ref", "The calibration set a session was captured with", (
     Field("uid", "string", "the calibration set's uid", nullable=True),
-    Field("folder", "string", "the set's folder, relative to the session", nullable=True),
+    Field("folder", "string", "the set's folder, relative to the session folder (not to the store): "
+                              "the host writes `../../calibration/<UTC time>`", nullable=True),
     Field("age_hours", "number", "its age at capture", unit="h", required=False),
     Field("valid_hours", "number", "its validity window", unit="h", required=False),
     Field("override", "object", "present when a stale or missing calibration was accepted",

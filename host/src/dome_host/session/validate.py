@@ -27,7 +27,7 @@ from pathlib import Path
 import numpy as np
 
 from dome_formats.ledger import SessionFormatError, session_state
-from dome_formats.session import LineStatus, RAW_DIR as RAW
+from dome_formats.session import LineStatus, RAW_DIR as RAW, raw_chunk_key
 from dome_host.errors import DomeError, EXIT_DATA
 
 MAX_LISTED = 50
@@ -38,7 +38,7 @@ class SessionInvalid(DomeError):
 
 
 def _chunk_file(session: Path, camera: str, step: int, ndim: int) -> Path:
-    return Path(session) / RAW / camera / "c" / str(step) / "/".join("0" * (ndim - 1))
+    return Path(session) / RAW / camera / raw_chunk_key(step, ndim - 1)
 
 
 def _check_chunk(session: Path, event: dict, shape: tuple, saturation: int) -> str | None:
