@@ -51,13 +51,18 @@ def ratios(lights: LightCalibration, rig: SimCalibrationRig) -> tuple[list[int],
     return leds, np.array(out)
 
 
-def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def rig_arguments(doc: str) -> argparse.ArgumentParser:
+    """A parser with the store and the simulated rig's options (the bench scripts of a sim store)."""
+    ap = argparse.ArgumentParser(description=doc.split("\n\n")[0])
     ap.add_argument("store", type=Path)
     ap.add_argument("--size-px", type=int, required=True)
     ap.add_argument("--n-leds", type=int, required=True)
     ap.add_argument("--seed", type=int, default=3)
-    args = ap.parse_args()
+    return ap
+
+
+def main() -> None:
+    args = rig_arguments(__doc__).parse_args()
     folder = newest_set(args.store)
     lights = LightCalibration.read(folder / "lights.json")
     leds, r = ratios(lights, SimCalibrationRig(size_px=args.size_px, n_leds=args.n_leds, seed=args.seed,

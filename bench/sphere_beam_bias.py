@@ -20,7 +20,6 @@ each frame gets exactly its planned exposure.  The last line is a JSON object.
 
 from __future__ import annotations
 
-import argparse
 import json
 import zlib
 from pathlib import Path
@@ -39,6 +38,8 @@ from dome_sim.render.scenes import SphereSubject
 from dome_sim.sensor import SensorModel
 from dome_sim.sim_rig import paper_sim_rig, sensor_effects
 from skin_model.geometry.mesh import Mesh, write_obj
+
+from led_radiance_truth import newest_set, rig_arguments    # bench/, beside this script
 
 IDENTITY = SimpleNamespace(protocol_version=1, tick_hz=1_000_000, reset_cause="power_on", schema_hash=0)
 
@@ -70,19 +71,14 @@ def capture(store: Path, rig, scene, calibration: Path, subject: str) -> Path:
 
 
 def main() -> None:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("store", type=Path)
-    ap.add_argument("--size-px", type=int, required=True)
-    ap.add_argument("--n-leds", type=int, required=True)
-    ap.add_argument("--seed", type=int, default=3)
+    ap = rig_arguments(__doc__)
     ap.add_argument("--isotropic", action="store_true", help="light the sphere without the beams (as before)")
     args = ap.parse_args()
-    sets = [p for p in sorted((args.store / "calibration").iterdir()) if not p.name.endswith("-failed")]
     scene = SphereSubject()
     if args.isotropic:
         scene.effects = tuple(e for e in scene.effects if e != "beam_spread")
     rig = paper_sim_rig(args.seed, args.size_px, args.n_leds)
-    session = capture(args.store, rig, scene, sets[-1], "ISO" if args.isotropic else "BEAM")
+    session = capture(args.store, rig, scene, newest_set(args.store), "ISO" if args.isotropic else "BEAM")
     code = dome(["process", str(session)])
     if code:
         raise SystemExit(code)
