@@ -1,0 +1,113 @@
+"""The Mitsuba 3 export: its BSDF against Weyrich 2006's terms, and Mitsuba as the judge of ``dome render``.
+
+The judge renders the exported scene with Mitsuba (ray-traced visibility
+and shadows, its own plugins and texture look-ups) and compares with
+``skin_model.render.render_face`` of the same package, camera and LED, with
+the subsurface pass off on both sides (the export's diffuse term is Eq. 10's
+local one): code that shares nothing with the renderer but the package.
+"""
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+mi = pytest.importorskip("mitsuba")
+
+from skin_model.bench.render import CAMERA, example_camera, example_lights, synthetic_head  # noqa: E402
+from skin_model.brdf.fresnel import fresnel_transmittance  # noqa: E402
+from skin_model.brdf.torrance_sparrow import torrance_sparrow  # noqa: E402
+from skin_model.export.mitsuba_render import render_mitsuba_view  # noqa: E402
+from skin_model.export.mitsuba_scene import _surface_bsdf, use_mitsuba, write_mitsuba_scene  # noqa: E402
+from skin_model.export.tangent_space import tangent_space_map  # noqa: E402
+from skin_model.render import RenderScene, render_face  # noqa: E402
+from skin_model.render.lights import point_light_of_led  # noqa: E402
+from skin_model.render.scene import scaled_camera  # noqa: E402
+
+ETA = 1.38
+
+
+def _eval_surface(alpha, rho_s, m, wi, wo):
+    """Mitsuba's value of the exported BSDF (flat textures, no normal maps) at one pair of directions."""
+    mi = use_mitsuba()
+    f_dr = float(mi.fresnel_diffuse_reflectance(1.0 / ETA))
+    # constant bitmaps, as the export's textures (Mitsuba's "rgb" reflectance refuses values above 1)
+    rgb = lambda v: {"type": "bitmap", "raw": True,  # noqa: E731
+                     "bitmap": mi.Bitmap(np.full((2, 2, 3), v, np.float32))}
+    bsdf = _surface_bsdf(ETA)
+    bsdf["diffuse"] = bsdf["diffuse"]["bsdf"] | {"diffuse_reflectance": rgb(2 * ETA ** 2 * (1 - f_dr) * alpha)}
+    bsdf["lobe"] = bsdf["lobe"]["bsdf"] | {"alpha": float(m), "specular_reflectance": rgb(8 * rho_s)}
+    b = mi.load_dict(bsdf)
+    si = mi.SurfaceInteraction3f()
+    si.sh_frame = mi.Frame3f(mi.Normal3f(0, 0, 1))
+    si.wi = mi.Vector3f(*wi)
+    return float(np.array(b.eval(mi.BSDFContext(), si, mi.Vector3f(*wo)))[0]) / wo[2]   # eval carries cos_o
+
+
+def test_exported_bsdf_is_eq10_plus_eq12_away_from_grazing():
+    rng = np.random.default_rng(3)
+    worst = 0.0
+    for _ in range(300):
+        theta, phi = np.radians(rng.uniform(0, 65, 2)), rng.uniform(0, 2 * np.pi, 2)   # within 65 deg
+        wi, wo = np.stack([np.sin(theta) * np.cos(phi), np.sin(theta) * np.sin(phi), np.cos(theta)], 1)
+        alpha, rho_s, m = rng.uniform(0.2, 0.9), rng.uniform(0.02, 0.4), rng.uniform(0.1, 0.6)
+        # Weyrich 2006, Eq. 10 (local diffuse) + Eq. 12 (Torrance-Sparrow), the project's implementation
+        want = (alpha / np.pi * fresnel_transmittance(wi[2], ETA) * fresnel_transmittance(wo[2], ETA)
+                + torrance_sparrow([0, 0, 1], wi, wo, rho_s, m, ETA))
+        worst = max(worst, abs(_eval_surface(alpha, rho_s, m, wi, wo) / want - 1))
+    # Only G differs (Smith against the V-cavity): measured at most 3.3e-3 of the total within 65 deg
+    # (float32 alone gives ~1e-6); a missing Ft, the factor 4 or Fresnel at the wrong angle give > 5 %
+    assert worst < 5e-3
+
+
+def test_tangent_space_map_round_trips_through_the_frame():
+    model = synthetic_head(40, 64)
+    ts = tangent_space_map(model.normal, model.mesh, "triangle")
+    assert np.allclose(np.linalg.norm(ts, axis=-1), 1, atol=1e-5)
+    # the smooth normal map is the interpolated vertex normal, so it is (0, 0, 1) up to the map's bilinear bake
+    assert np.median(ts[..., 2]) > 0.9999
+
+
+@pytest.fixture(scope="module")
+def judged(tmp_path_factory):
+    model = synthetic_head(120, 256)
+    lights, cams = example_lights(), {CAMERA: example_camera(256)}
+    folder = tmp_path_factory.mktemp("mitsuba")
+    write_mitsuba_scene(model, folder / "face", cams, lights)
+    spec_only = dataclasses.replace(model, albedo=np.zeros_like(model.albedo), modulation=None)
+    write_mitsuba_scene(spec_only, folder / "lobe", cams, lights)
+    return model, lights, cams, folder
+
+
+def _inner(covered):
+    """Face pixels whose 8 neighbours are face too: the silhouette's partly covered pixels left out."""
+    c = np.pad(covered, 1)
+    return np.all([c[1 + dy:c.shape[0] - 1 + dy, 1 + dx:c.shape[1] - 1 + dx]
+                   for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+
+
+@pytest.mark.parametrize("led", [1, 3])
+def test_mitsuba_judges_dome_render_surface_terms(judged, led):
+    model, lights, cams, folder = judged
+    scene = RenderScene(scaled_camera(cams[CAMERA], 128), (point_light_of_led(lights, led),), subsurface=False)
+    ours = render_face(model, scene)
+    inner = _inner(ours.covered)
+    assert inner.sum() > 2500
+    theirs = render_mitsuba_view(folder / "face", CAMERA, led, width=128, spp=16)[inner]
+    mine = ours.image[inner].astype(np.float64)
+    bias = mine.sum() / theirs.sum() - 1
+    rel_rms = np.sqrt(np.mean((mine - theirs) ** 2)) / theirs.mean()
+    # Tolerances.  The LED beam varies 1.4 % over the face, the export's point emitter not
+    # (export.json: beam_spread); Mitsuba averages each pixel's footprint (16 spp, box filter)
+    # where dome render samples its centre, over a freckled albedo a texel or two across (about
+    # 3 % RMS pixel to pixel, none in the mean); shadow maps against ray-traced shadows at the
+    # nose.  Measured: bias -1.4 % (LED 1), rel. RMS 3.5 %.  A wrong Fresnel factor, a lobe 4x off
+    # or a flipped uv gives a bias of 10 % or more.
+    assert abs(bias) < 0.03
+    assert rel_rms < 0.06
+    lobe = render_mitsuba_view(folder / "lobe", CAMERA, led, width=128, spp=16)[inner]
+    lobe_ours = ours.specular[inner].astype(np.float64)
+    # The lobe alone: the Beckmann distribution, Fresnel and the factor 4 of Eq. 12 (Smith against
+    # V-cavity G is < 1e-3 here); pixel footprints over the micro-normal map (slopes 0.25, 1.5 texels)
+    # give the per-pixel scatter.
+    assert abs(lobe_ours.sum() / lobe.sum() - 1) < 0.04
