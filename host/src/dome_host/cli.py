@@ -24,7 +24,7 @@ from dome_host.errors import EXIT_DATA, EXIT_INTERNAL, DomeError, StoreError, Ve
 from skin_model.errors import ProcessingError
 
 # Nouns that ship with the host, each a module with ``register(subparsers)``.
-BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "edit", "fiber", "firmware",
+BUILTIN_NOUNS = ("bench", "calibrate", "capture", "daemon", "doctor", "edit", "export", "fiber", "firmware",
                  "process", "render", "rig", "session", "stats")
 
 
