@@ -17,12 +17,9 @@ mi = pytest.importorskip("mitsuba")
 from skin_model.bench.render import CAMERA, example_camera, example_lights, synthetic_head  # noqa: E402
 from skin_model.brdf.fresnel import fresnel_transmittance  # noqa: E402
 from skin_model.brdf.torrance_sparrow import torrance_sparrow  # noqa: E402
-from skin_model.export.mitsuba_render import render_mitsuba_view  # noqa: E402
-from skin_model.export.mitsuba_scene import _surface_bsdf, use_mitsuba, write_mitsuba_scene  # noqa: E402
+from skin_model.export.judge import judge_view  # noqa: E402
+from skin_model.export.mitsuba_scene import _surface_bsdf, use_mitsuba  # noqa: E402
 from skin_model.export.tangent_space import tangent_space_map  # noqa: E402
-from skin_model.render import RenderScene, render_face  # noqa: E402
-from skin_model.render.lights import point_light_of_led  # noqa: E402
-from skin_model.render.scene import scaled_camera  # noqa: E402
 
 ETA = 1.38
 
@@ -69,45 +66,31 @@ def test_tangent_space_map_round_trips_through_the_frame():
 
 
 @pytest.fixture(scope="module")
-def judged(tmp_path_factory):
-    model = synthetic_head(120, 256)
-    lights, cams = example_lights(), {CAMERA: example_camera(256)}
-    folder = tmp_path_factory.mktemp("mitsuba")
-    write_mitsuba_scene(model, folder / "face", cams, lights)
-    spec_only = dataclasses.replace(model, albedo=np.zeros_like(model.albedo), modulation=None)
-    write_mitsuba_scene(spec_only, folder / "lobe", cams, lights)
-    return model, lights, cams, folder
-
-
-def _inner(covered):
-    """Face pixels whose 8 neighbours are face too: the silhouette's partly covered pixels left out."""
-    c = np.pad(covered, 1)
-    return np.all([c[1 + dy:c.shape[0] - 1 + dy, 1 + dx:c.shape[1] - 1 + dx]
-                   for dy in (-1, 0, 1) for dx in (-1, 0, 1)], axis=0)
+def head():
+    return synthetic_head(120, 256), {CAMERA: example_camera(256)}, example_lights()
 
 
 @pytest.mark.parametrize("led", [1, 3])
-def test_mitsuba_judges_dome_render_surface_terms(judged, led):
-    model, lights, cams, folder = judged
-    scene = RenderScene(scaled_camera(cams[CAMERA], 128), (point_light_of_led(lights, led),), subsurface=False)
-    ours = render_face(model, scene)
-    inner = _inner(ours.covered)
-    assert inner.sum() > 2500
-    theirs = render_mitsuba_view(folder / "face", CAMERA, led, width=128, spp=16)[inner]
-    mine = ours.image[inner].astype(np.float64)
-    bias = mine.sum() / theirs.sum() - 1
-    rel_rms = np.sqrt(np.mean((mine - theirs) ** 2)) / theirs.mean()
+def test_mitsuba_judges_dome_render_surface_terms(head, led, tmp_path):
+    model, cams, lights = head
+    j = judge_view(model, cams, lights, CAMERA, led, tmp_path / "face", width=128, spp=16)
+    assert j.inner.sum() > 2500
     # Tolerances.  The LED beam varies 1.4 % over the face, the export's point emitter not
     # (export.json: beam_spread); Mitsuba averages each pixel's footprint (16 spp, box filter)
     # where dome render samples its centre, over a freckled albedo a texel or two across (about
     # 3 % RMS pixel to pixel, none in the mean); shadow maps against ray-traced shadows at the
-    # nose.  Measured: bias -1.4 % (LED 1), rel. RMS 3.5 %.  A wrong Fresnel factor, a lobe 4x off
-    # or a flipped uv gives a bias of 10 % or more.
-    assert abs(bias) < 0.03
-    assert rel_rms < 0.06
-    lobe = render_mitsuba_view(folder / "lobe", CAMERA, led, width=128, spp=16)[inner]
-    lobe_ours = ours.specular[inner].astype(np.float64)
-    # The lobe alone: the Beckmann distribution, Fresnel and the factor 4 of Eq. 12 (Smith against
-    # V-cavity G is < 1e-3 here); pixel footprints over the micro-normal map (slopes 0.25, 1.5 texels)
-    # give the per-pixel scatter.
-    assert abs(lobe_ours.sum() / lobe.sum() - 1) < 0.04
+    # nose.  Measured (docs/rendering.md): |bias| <= 1.5 %, rel. RMS <= 3.6 %.  A wrong Fresnel
+    # factor, a lobe 4x off or a flipped uv gives a bias of 10 % or more.
+    assert abs(j.bias) < 0.03
+    assert j.rel_rms < 0.06
+    assert j.median_abs_rel < 0.03
+
+
+def test_mitsuba_judges_the_lobe_alone(head, tmp_path):
+    model, cams, lights = head
+    lobe_only = dataclasses.replace(model, albedo=np.zeros_like(model.albedo), modulation=None)
+    j = judge_view(lobe_only, cams, lights, CAMERA, 1, tmp_path / "lobe", width=128, spp=16)
+    # The Beckmann distribution, Fresnel and the factor 4 of Eq. 12 (Smith against V-cavity G is
+    # < 1e-3 of the lobe here); the beam's 1.4 % as above; pixel footprints over the micro-normal
+    # map (slopes 0.25, 1.5 texels) give the per-pixel scatter, not the sum.
+    assert abs(j.bias) < 0.04
