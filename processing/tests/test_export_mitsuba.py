@@ -75,8 +75,8 @@ def test_mitsuba_judges_dome_render_surface_terms(head, led, tmp_path):
     model, cams, lights = head
     j = judge_view(model, cams, lights, CAMERA, led, tmp_path / "face", width=128, spp=16)
     assert j.inner.sum() > 2500
-    # Tolerances.  The LED beam varies 1.4 % over the face, the export's point emitter not
-    # (export.json: beam_spread); Mitsuba averages each pixel's footprint (16 spp, box filter)
+    # Tolerances.  The LED beam falls by up to 1.6 % toward the face's edges, the export's point
+    # emitter does not (export.json: beam_spread); Mitsuba averages each pixel's footprint (16 spp, box filter)
     # where dome render samples its centre, over a freckled albedo a texel or two across (about
     # 3 % RMS pixel to pixel, none in the mean); shadow maps against ray-traced shadows at the
     # nose.  Measured (docs/rendering.md): |bias| <= 1.5 %, rel. RMS <= 3.6 %.  A wrong Fresnel
@@ -91,6 +91,6 @@ def test_mitsuba_judges_the_lobe_alone(head, tmp_path):
     lobe_only = dataclasses.replace(model, albedo=np.zeros_like(model.albedo), modulation=None)
     j = judge_view(lobe_only, cams, lights, CAMERA, 1, tmp_path / "lobe", width=128, spp=16)
     # The Beckmann distribution, Fresnel and the factor 4 of Eq. 12 (Smith against V-cavity G is
-    # < 1e-3 of the lobe here); the beam's 1.4 % as above; pixel footprints over the micro-normal
+    # < 0.4 % of the lobe here); the beam's 1.6 % as above; pixel footprints over the micro-normal
     # map (slopes 0.25, 1.5 texels) give the per-pixel scatter, not the sum.
     assert abs(j.bias) < 0.04
