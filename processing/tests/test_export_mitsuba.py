@@ -94,3 +94,25 @@ def test_mitsuba_judges_the_lobe_alone(head, tmp_path):
     # < 0.4 % of the lobe here); the beam's 1.6 % as above; pixel footprints over the micro-normal
     # map (slopes 0.25, 1.5 texels) give the per-pixel scatter, not the sum.
     assert abs(j.bias) < 0.04
+
+
+def test_sensor_sees_each_point_at_the_calibrations_pixel():
+    """A point the calibration projects to pixel (u, v) lies on Mitsuba's ray through that pixel's centre."""
+    from skin_model.export.mitsuba_scene import sensor_dict
+    from skin_model.geometry.camera import PinholeCamera
+    mi = use_mitsuba()
+    W, H, f = 160, 120, 400.0
+    K = np.array([[f, 0, 70.3], [0, f, 66.8], [0, 0, 1.0]])        # principal point well off centre
+    a = np.radians(20.0)
+    R = np.array([[np.cos(a), 0, -np.sin(a)], [0, -1.0, 0], [-np.sin(a), 0, -np.cos(a)]])
+    R[2] = np.cross(R[0], R[1])
+    cam = PinholeCamera("c", K, R, np.array([5.0, -3.0, 900.0]), W, H)
+    sensor = mi.load_dict(sensor_dict(cam))
+    points = np.array([[0.0, 0.0, 0.0], [40.0, -30.0, 10.0], [-60.0, 45.0, -20.0]])
+    uv, _ = cam.project(points)
+    for p, (u, v) in zip(points, uv):
+        # Mitsuba's film coordinates run 0..1 over the pixel edges; the calibration's pixel centres are integers
+        ray, _ = sensor.sample_ray(0.0, 0.5, mi.Point2f((u + 0.5) / W, (v + 0.5) / H), mi.Point2f(0.5, 0.5))
+        o, d = np.array(ray.o), np.array(ray.d)
+        off = (p - o) - np.dot(p - o, d) * d
+        assert np.linalg.norm(off) < 1e-3 * np.linalg.norm(p - o)   # float32 rays: ~1e-6 relative

@@ -149,9 +149,10 @@ def sensor_dict(camera, width: int | None = None) -> dict:
     scale = 1.0 if width is None else int(width) / W
     return {"type": "perspective", "fov_axis": "x",
             "fov": float(np.degrees(2.0 * np.arctan(W / (2.0 * K[0, 0])))),
-            # the offset is a fraction of the film, the same at any resolution
-            "principal_point_offset_x": float((K[0, 2] + 0.5 - W / 2.0) / W),
-            "principal_point_offset_y": float((K[1, 2] + 0.5 - H / 2.0) / H),
+            # Mitsuba puts the principal point at film (1/2 - offset) in units of the film, the
+            # same at any resolution (the sign checked by test_export_mitsuba's sensor test)
+            "principal_point_offset_x": float((W / 2.0 - K[0, 2] - 0.5) / W),
+            "principal_point_offset_y": float((H / 2.0 - K[1, 2] - 0.5) / H),
             "near_clip": 10.0, "far_clip": 1.0e5,
             "to_world": mi.ScalarTransform4f(to_world.tolist()),
             "film": {"type": "hdrfilm", "width": max(1, int(round(W * scale))),
