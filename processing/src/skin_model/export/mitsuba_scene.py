@@ -134,11 +134,13 @@ def sensor_dict(camera, width: int | None = None) -> dict:
 
     Mitsuba's camera looks along its local +z with +y up and +x to the image's left;
     its pixel centres are at half-integers where the calibration's are at integers,
-    so the principal point moves by half a pixel.  Square pixels and no skew only.
+    so the principal point moves by half a pixel.  Mitsuba's pixels are square: the field
+    of view is the one of ``fx``, and a calibration whose ``fy`` differs by more than
+    0.1 % (0.1 px at 100 px from the centre), or with skew, is refused.
     """
     mi = use_mitsuba()
     K = camera.K
-    if abs(K[0, 0] - K[1, 1]) > 1e-6 * K[0, 0] or abs(K[0, 1]) > 1e-9 * K[0, 0]:
+    if abs(K[0, 0] - K[1, 1]) > 1e-3 * K[0, 0] or abs(K[0, 1]) > 1e-6 * K[0, 0]:
         raise ValueError(f"camera {camera.name}: Mitsuba's perspective sensor needs square pixels and no skew "
                          f"(fx {K[0, 0]:.3f}, fy {K[1, 1]:.3f}, skew {K[0, 1]:.3g})")
     W, H = camera.width, camera.height
