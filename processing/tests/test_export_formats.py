@@ -67,6 +67,14 @@ def test_gltf_reads_back_with_its_structure(model, tmp_path):
     assert np.all(np.abs(tangents[:, 3]) == 1) and np.abs(np.sum(tangents[:, :3] * normals, 1)).max() < 1e-5
     assert set(doc.extensionsUsed) == set(doc.materials[0].extensions)
     assert doc.materials[0].extensions["KHR_materials_ior"]["ior"] == pytest.approx(model.subsurface.eta)
+    # the lobe's weight 4 s rho_s rides on the specular colour: factor x sRGB-decoded texture
+    import cv2
+    from skin_model.export.lobe_fit import ggx_of_m
+    spec = doc.materials[0].extensions["KHR_materials_specular"]
+    tex = cv2.imread(str(tmp_path / "g" / doc.images[spec["specularColorTexture"]["index"]].uri))[..., 1] / 255.0
+    linear = np.where(tex <= 0.04045, tex / 12.92, ((tex + 0.055) / 1.055) ** 2.4)     # IEC 61966-2-1
+    want = 4 * ggx_of_m(model.brdf["m"])[1] * model.brdf["rho_s"]
+    assert np.allclose(linear * spec["specularColorFactor"][0], want, rtol=0.02, atol=2e-3)  # 8-bit steps
     for image in doc.images:
         assert (tmp_path / "g" / image.uri).is_file()
     assert json.loads((tmp_path / "g" / "export.json").read_text())["images"] == summary["images"]

@@ -41,7 +41,8 @@ def _export(args):
               f"sensors {', '.join(done['sensors'])}; subsurface omitted ({done['subsurface_omitted']['why']})")
     elif args.to == "gltf":
         print(f"glTF 2.0 in {done['out']}/{done['file']} with {len(done['images'])} textures; "
-              f"specular weight clipped at {100 * done['specular_weight_clipped_fraction']:.1f} % of texels; "
+              f"lobe weight 4 s rho_s median {done['specular_weight_median']:.2f} (specular colour factor "
+              f"{done['specular_color_factor']:.2f}); "
               f"left out: {', '.join(done['left_out'])}")
     else:
         print(f"OpenUSD + MaterialX (OpenPBR Surface) in {done['out']}: {', '.join(done['files'])}; "

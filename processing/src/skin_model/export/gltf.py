@@ -12,10 +12,13 @@ each part of the mapping gives up:
   GGX ``alpha`` and scale ``s`` of :mod:`.lobe_fit` (residual 7 to 29 %
   of the lobe over the dome's angles for m from 0.05 to 1); roughness
   ``sqrt(alpha)`` in the green channel of ``metallicRoughnessTexture``.
-* ``KHR_materials_ior`` = 1.38 (skin, as the model's ``Fr``) and
-  ``KHR_materials_specular``'s ``specularTexture`` (alpha channel) =
-  ``4 s rho_s`` (Eq. 12 has no Cook-Torrance 1/4), clipped to glTF's
-  [0, 1]; ``export.json`` counts the clipped texels.
+* ``KHR_materials_ior`` = 1.38 (skin, as the model's ``Fr``) and the lobe's
+  weight ``4 s rho_s`` (Eq. 12 has no Cook-Torrance 1/4) as
+  ``KHR_materials_specular``'s specular colour, which scales ``F0``:
+  ``specularColorFactor`` = the largest weight, ``specularColorTexture``
+  (sRGB) = weight / that.  Skin's weights exceed glTF's ``specularFactor``
+  range [0, 1] (the demo's face: 2 on average), so the colour carries them;
+  it scales the Schlick ``F0`` only, not the rise toward grazing.
 * ``normalTexture`` = the package's normal map in the tangent frame of the
   exported per-vertex ``TANGENT`` (:mod:`.tangent_space`, ``"vertex"``); the
   micro-normal map (the lobe's own normals) has no slot and is left out.
@@ -61,13 +64,14 @@ def gltf_textures(model) -> tuple[dict, dict]:
     weight = 4.0 * scale * np.nan_to_num(model.brdf["rho_s"])
     zeros = np.zeros(alpha.shape)
     tangent = tangent_space_map(model.normal, model.mesh, "vertex")
+    top = max(float(weight.max()), 1e-6)
     images = {
         "base_color.png": srgb8(model.albedo, 1.0),
         "metallic_roughness.png": _unit8(np.stack([zeros, np.sqrt(alpha), zeros], -1)),
         "normal.png": _unit8(0.5 + 0.5 * tangent),
-        "specular.png": _unit8(np.stack([zeros + 1, zeros + 1, zeros + 1, weight], -1)),
+        "specular_color.png": srgb8(np.repeat(weight[..., None], 3, axis=-1), top),
     }
-    return images, {"specular_weight_clipped_fraction": float(np.mean(weight > 1.0)),
+    return images, {"specular_color_factor": top, "specular_weight_median": float(np.median(weight)),
                     "albedo_clipped_fraction": float(np.mean(np.any(model.albedo > 1.0, axis=-1)))}
 
 
@@ -84,7 +88,7 @@ def _accessor(blob: bytearray, views: list, accessors: list, data: np.ndarray, k
     return len(accessors) - 1
 
 
-def _material(eta: float) -> gl.Material:
+def _material(eta: float, specular_color: float) -> gl.Material:
     tex = lambda i: gl.TextureInfo(index=i)  # noqa: E731
     return gl.Material(
         name="facedome_skin", doubleSided=False,
@@ -92,7 +96,8 @@ def _material(eta: float) -> gl.Material:
                                                      roughnessFactor=1.0, metallicRoughnessTexture=tex(1)),
         normalTexture=gl.NormalMaterialTexture(index=2),
         extensions={"KHR_materials_ior": {"ior": eta},
-                    "KHR_materials_specular": {"specularFactor": 1.0, "specularTexture": {"index": 3}}})
+                    "KHR_materials_specular": {"specularFactor": 1.0, "specularColorFactor": [specular_color] * 3,
+                                               "specularColorTexture": {"index": 3}}})
 
 
 def write_gltf(model, out) -> dict:
@@ -117,7 +122,7 @@ def write_gltf(model, out) -> dict:
         asset=gl.Asset(version="2.0", generator="facedome skin_model.export.gltf"),
         scene=0, scenes=[gl.Scene(nodes=[0])], nodes=[gl.Node(mesh=0, name="face")],
         meshes=[gl.Mesh(name="face", primitives=[gl.Primitive(attributes=attrs, indices=indices, material=0)])],
-        materials=[_material(float(model.subsurface.eta))],
+        materials=[_material(float(model.subsurface.eta), clipped["specular_color_factor"])],
         samplers=[gl.Sampler(magFilter=gl.LINEAR, minFilter=gl.LINEAR_MIPMAP_LINEAR,
                              wrapS=gl.CLAMP_TO_EDGE, wrapT=gl.CLAMP_TO_EDGE)],
         images=[gl.Image(uri=name) for name in images],
