@@ -10,6 +10,8 @@ entering the skin, float64 throughout.
   average albedo and sigma_tr_avg (Sec. 5.4);
 * :mod:`.beam_diffusion` -- photon beam diffusion (Habel 2013) with the
   boundary of d'Eon 2012, the better profile model;
+* :mod:`.pbd_correction` -- PBD times a Monte Carlo table of its error at
+  skin's g = 0.9 and eta = 1.38, the model that holds at low absorption;
 * :mod:`.fit` -- fits of either model to a fiber profile.
 
 References
@@ -25,6 +27,7 @@ References
 from skin_model.subsurface.albedo import apparent_albedo, scattering_from_albedo
 from skin_model.subsurface.beam_diffusion import beam_diffusion_rd
 from skin_model.subsurface.dipole import ETA_SKIN, dipole_rd, jensen_diffuse_reflectance, sigma_tr
+from skin_model.subsurface.pbd_correction import corrected_pbd_rd
 from skin_model.subsurface.fit import STATUS_MESSAGES, ProfileFit, fit_dipole, fit_profile
 from skin_model.subsurface.fresnel import (
     diffuse_fresnel_reflectance,
@@ -42,6 +45,7 @@ __all__ = [
     "ProfileFit",
     "apparent_albedo",
     "beam_diffusion_rd",
+    "corrected_pbd_rd",
     "diffuse_fresnel_reflectance",
     "dipole_rd",
     "fit_dipole",

@@ -3,7 +3,9 @@
 Weyrich 2006 (Sec. 5.4) fits the dipole of Jensen 2001 to the 28 fiber
 readings of each subsurface measurement and keeps ``sigma_tr`` (Eq. 15).
 :func:`fit_profile` does this per colour channel for the classic dipole
-(``model="dipole"``) or for photon beam diffusion (``model="pbd"``):
+(``model="dipole"``), for photon beam diffusion (``model="pbd"``) or for
+photon beam diffusion corrected by a Monte Carlo table at skin's g = 0.9
+and eta = 1.38 (``model="pbd_mc"``, :mod:`.pbd_correction`):
 
 * the residuals are ``log R_model - log R`` (the profile spans three
   decades), divided by the relative uncertainty where one is given, with a
@@ -45,10 +47,11 @@ from scipy.optimize import least_squares
 from skin_model.fit.status import FitStatus
 from skin_model.subsurface.beam_diffusion import beam_diffusion_rd
 from skin_model.subsurface.dipole import ETA_SKIN, dipole_rd, sigma_tr
+from skin_model.subsurface.pbd_correction import corrected_pbd_rd
 
 __all__ = ["ProfileFit", "fit_profile", "fit_dipole", "STATUS_MESSAGES", "MODELS"]
 
-MODELS = {"dipole": dipole_rd, "pbd": beam_diffusion_rd}
+MODELS = {"dipole": dipole_rd, "pbd": beam_diffusion_rd, "pbd_mc": corrected_pbd_rd}
 
 # the one fit-status vocabulary of processing (skin_model.fit.status)
 OK, TOO_FEW_POINTS = FitStatus.FITTED, FitStatus.TOO_FEW_SAMPLES
@@ -88,7 +91,7 @@ class ProfileFit:
     status : ndarray of int
         0 where the fit is good, else a key of :data:`STATUS_MESSAGES`.
     model : str
-        ``"dipole"`` or ``"pbd"``.
+        ``"dipole"``, ``"pbd"`` or ``"pbd_mc"``.
     """
 
     sigma_a: np.ndarray
@@ -113,8 +116,11 @@ class ProfileFit:
         return [STATUS_MESSAGES[int(s)] for s in np.atleast_1d(self.status)]
 
 
-def _fit_channel(r, rd, rel_sigma, model_fn, eta, r_min_mm, kwargs):
-    """Fit one channel; returns a dict of scalars and the excluded mask."""
+def _fit_channel(r, rd, rel_sigma, model_fn, eta, r_min_mm, kwargs, extra_start=None):
+    """Fit one channel; returns a dict of scalars and the excluded mask.
+
+    ``extra_start`` (log sigma_a, log sigma_s'), if finite, joins the grid's starts.
+    """
     usable = np.isfinite(rd) & (rd > 0.0) & np.isfinite(r) & (r >= 0.0)
     log_rd = np.log(np.where(usable, rd, 1.0))
     nan = dict(p=np.full(2, np.nan), cov=np.full((2, 2), np.nan), rms=np.nan)
@@ -136,6 +142,8 @@ def _fit_channel(r, rd, rel_sigma, model_fn, eta, r_min_mm, kwargs):
                 g_res = (np.log(grid_model) - log_rd[use][:, None]) / rel_sigma[use][:, None]
             cost = np.nansum(np.log1p(g_res**2), axis=0)  # Cauchy: robust to outliers
             starts = _GRID[np.argsort(np.where(np.isfinite(cost), cost, np.inf))[:_N_STARTS]]
+            if extra_start is not None and np.all(np.isfinite(extra_start)):
+                starts = np.vstack([starts, extra_start])
         else:
             starts = [p]
         # The valley along constant sigma_tr is long and flat: polish a few
@@ -192,9 +200,10 @@ def fit_profile(
         Fiber distances from the source, mm.
     reflectance : array_like of shape (N,) or (N, C)
         Measured R(r), mm^-2, per unit power entering the skin.
-    model : {"dipole", "pbd"}
-        Classic dipole (:func:`dipole_rd`) or photon beam diffusion
-        (:func:`beam_diffusion_rd`).
+    model : {"dipole", "pbd", "pbd_mc"}
+        Classic dipole (:func:`dipole_rd`), photon beam diffusion
+        (:func:`beam_diffusion_rd`) or PBD with the Monte Carlo correction
+        for skin at g = 0.9 (:func:`corrected_pbd_rd`, eta = 1.38 only).
     eta : float
         Relative index of refraction (skin / air).
     r_min_mm : float, optional
@@ -229,9 +238,15 @@ def fit_profile(
         sig2 = sig[:, None] if single else sig
         with np.errstate(divide="ignore", invalid="ignore"):
             rel = np.where((sig2 > 0) & (rd2 > 0), sig2 / rd2, np.inf)
+    extra = np.full((rd2.shape[1], 2), np.nan)
+    if model == "pbd_mc":
+        # The table's residual ripples can hide the true valley from the coarse grid (skin1-g
+        # fell to -57 % from the grid alone): start also from PBD's optimum, a few % away.
+        pre = fit_profile(r, rd2, "pbd", eta, r_min_mm, None if sigma is None else sig2)
+        extra = np.log(np.stack([pre.sigma_a, pre.sigma_s_prime], -1))
     out, masks = [], []
     for c in range(rd2.shape[1]):
-        d, m = _fit_channel(r, rd2[:, c], rel[:, c], MODELS[model], eta, r_min_mm, model_kwargs)
+        d, m = _fit_channel(r, rd2[:, c], rel[:, c], MODELS[model], eta, r_min_mm, model_kwargs, extra[c])
         out.append(d)
         masks.append(m)
     p = np.array([d["p"] for d in out])
