@@ -9,6 +9,10 @@ average (0.2 mm) add well under 0.5%. So PBD is held to 5% (its worst model
 bias plus the 0.3% head-to-head scatter) and to 5% plus four of its own
 standard errors. The classic dipole is 5-7% low here (model error, not
 noise): it is reported and held only to its known band, never to the truth.
+PBD with the fitter's Monte Carlo correction (pbd_mc, its own table, another
+seed than the head's profiles) is within 1.5 % on held-out Monte Carlo
+profiles of skin (docs/subsurface.md); with the camera noise (0.9 % in red)
+and the fiber-radius errors (< 0.5 %) it is held to 3 %.
 """
 
 import json
@@ -25,8 +29,11 @@ def test_site_round_trip_recovers_sigma_tr(make_head, tmp_path):
     truth = sim.truth().media.sigma_tr
     pbd, dip = res.fits["pbd"], res.fits["dipole"]
     bias_pbd, bias_dip = pbd.sigma_tr / truth - 1, dip.sigma_tr / truth - 1
-    print("sigma_tr bias pbd", np.round(100 * bias_pbd, 2), "% dipole", np.round(100 * bias_dip, 2), "%")
-    assert pbd and dip
+    bias_mc = res.fits["pbd_mc"].sigma_tr / truth - 1
+    print("sigma_tr bias pbd", np.round(100 * bias_pbd, 2), "% dipole", np.round(100 * bias_dip, 2), "%",
+          "pbd_mc", np.round(100 * bias_mc, 2), "%")
+    assert pbd and dip and res.fits["pbd_mc"]
+    assert np.all(np.abs(bias_mc) < 0.03)
     assert np.all(np.abs(bias_pbd) < 0.05 + 4 * pbd.sigma_tr_std / truth)
     assert np.all(np.abs(bias_pbd) < 0.05)
     assert np.all((bias_dip > -0.20) & (bias_dip < 0.0))  # the dipole's known low bias
@@ -44,7 +51,7 @@ def test_site_round_trip_recovers_sigma_tr(make_head, tmp_path):
     with np.load(tmp_path / "forehead" / "brackets.npz") as z:
         assert z["frames"].shape == (23, 32, 352, 3) and z["frames"].dtype == np.uint16
     doc = json.loads((tmp_path / "forehead" / "fit.json").read_text())
-    assert set(doc["fits"]) == {"dipole", "pbd"}
+    assert set(doc["fits"]) == {"dipole", "pbd", "pbd_mc"}
     rec = load_site_record(tmp_path / "forehead")
     assert rec.site == "forehead" and rec.subject == "sub-01"
     np.testing.assert_allclose(rec.sigma_tr_mm, pbd.sigma_tr, rtol=1e-15)

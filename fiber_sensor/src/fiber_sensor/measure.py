@@ -4,9 +4,11 @@
 the dark frames at the same exposures (unless given, e.g. from the daily
 calibration at the same temperature), merges them (:mod:`.hdr`), finds
 and integrates the spots (:mod:`.spots`), converts to R(r)
-(:mod:`.profile`) and fits both the classic dipole and photon beam
-diffusion with :func:`skin_model.fit_profile` (Weyrich 2006, Sec. 5.4;
-Eq. 15 gives sigma_tr). It writes, into a *new* site folder:
+(:mod:`.profile`) and fits the classic dipole, photon beam diffusion and
+PBD with the Monte Carlo correction for skin (``pbd_mc``, only where the
+calibration's index is the correction table's 1.38) with
+:func:`skin_model.fit_profile` (Weyrich 2006, Sec. 5.4; Eq. 15 gives
+sigma_tr). It writes, into a *new* site folder:
 
 * ``brackets.npz`` -- ``frames`` (E, H, W, C) uint16, ``exposures_s`` (E,),
   ``darks`` (E, H, W, C) float64, ``n_dark``, ``temperature_c``;
@@ -41,10 +43,11 @@ from fiber_sensor.sequence import Brackets, bracket_exposures_s, capture_darks, 
 from fiber_sensor.spots import SpotMeasurement, measure_spots
 from fiber_sensor.statistics import SiteRecord
 from skin_model.subsurface import ProfileFit, fit_profile
+from skin_model.subsurface.pbd_correction import correction_holds
 
 __all__ = ["SiteResult", "measure_site", "process_brackets", "fit_to_dict", "load_site_record"]
 
-MODELS = ("dipole", "pbd")
+MODELS = ("dipole", "pbd", "pbd_mc")
 
 
 @dataclass
@@ -93,6 +96,8 @@ def process_brackets(brackets: Brackets, darks: Brackets, calibration: FiberCali
                          n_dark=darks.n_per_exposure)
     spots = measure_spots(hdr, calibration)
     prof = radial_profile(spots, calibration, snr_min=snr_min)
+    # pbd_mc's table is traced at one index: at another it is not fitted (the others are)
+    models = [m for m in models if m != "pbd_mc" or correction_holds(calibration.eta)]
     fits = {m: fit_profile(prof.r_mm, prof.rd_mm2, model=m, eta=calibration.eta,
                            r_min_mm=r_min_mm, sigma=prof.rd_std_mm2) for m in models}
     return hdr, spots, prof, fits

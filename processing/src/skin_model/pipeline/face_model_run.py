@@ -34,7 +34,7 @@ def process_to_face_model(session_path, progress=print, profile_model: str = "pb
     ----------
     session_path : str or Path, a session folder
     progress : callable, one line of text per stage
-    profile_model : {"pbd", "dipole"}, the fiber sites' profile fit whose sigma_tr is reported
+    profile_model : {"pbd", "pbd_mc", "dipole"}, the fiber sites' profile fit whose sigma_tr is reported
     **options : passed to :func:`process_session` (scheduler, chunk_vertices, map_size, ...)
 
     Returns

@@ -19,7 +19,7 @@ albedo_refine          albedo/lobe iterations          1            1         2
 blinn_phong            also fit Blinn-Phong + BIC      True         False     True
 specular_normals       refit pass on corrected normal  diffuse      diffuse   diffuse
 refine_positions       Nehab position refinement       True         False     True
-profile_model          subsurface profile fit          pbd          pbd       pbd
+profile_model          subsurface profile fit          pbd_mc       pbd_mc    pbd_mc
 fiber_bracketing       fiber sensor sequence           full         sparse    full
 fiber_budget_s         sparse plan's time budget, s    40           10        40
 render_samples         dipole samples of dome render   32           4         64
@@ -43,7 +43,7 @@ __all__ = ["Preset", "DEFAULT", "PRESETS", "preset", "stage_settings", "process_
 
 HDR_WEIGHTS = ("time", "min_variance")
 FIBER_BRACKETING = ("full", "adaptive", "sparse")
-PROFILE_MODELS = ("dipole", "pbd")
+PROFILE_MODELS = ("dipole", "pbd", "pbd_mc")
 
 
 @dataclass(frozen=True)
@@ -59,7 +59,7 @@ class Preset:
     blinn_phong: bool = True
     specular_normals: str = "diffuse"
     refine_positions: bool = True
-    profile_model: str = "pbd"
+    profile_model: str = "pbd_mc"
     fiber_bracketing: str = "full"
     fiber_budget_s: float = 40.0
     render_samples: int = 32

@@ -57,14 +57,20 @@ def subsurface_stage(session_path, alpha_avg: np.ndarray, model: str = "pbd",
     ----------
     alpha_avg : ndarray of shape (3,)
         Average diffuse albedo of the face (Eq. 16's total diffuse reflectance).
-    model : {"pbd", "dipole"}
+    model : {"pbd", "pbd_mc", "dipole"}
         Which profile fit's sigma_tr to report and, with ``use="subject"``, to use.
+        A site without a ``pbd_mc`` fit (measured before it existed) uses its
+        ``pbd`` fit instead; ``site_models`` says which model each site gave.
     use : {"population", "subject"}
         sigma_tr_avg of the paper, or this subject's forehead/cheek mean.
     """
     fits = read_site_fits(session_path)
     per_site = {site: {m: _sigma_tr(f).tolist() for m, f in models.items()} for site, models in fits.items()}
-    own = [np.asarray(per_site[s][model]) for s in AVERAGE_SITES if s in per_site and model in per_site[s]]
+    # a site measured before pbd_mc existed has no such fit: its PBD stands in, and says so
+    site_models = {site: next((m for m in (model, "pbd") if m in fits_of and (m == model or model == "pbd_mc")),
+                              None) for site, fits_of in per_site.items()}
+    own = [np.asarray(per_site[s][site_models[s]]) for s in AVERAGE_SITES
+           if s in per_site and site_models[s] is not None]
     subject_avg = np.nanmean(np.stack(own), axis=0) if own else np.full(3, np.nan)
     if use == "subject":
         if not np.all(np.isfinite(subject_avg)):
@@ -77,7 +83,7 @@ def subsurface_stage(session_path, alpha_avg: np.ndarray, model: str = "pbd",
         raise ValueError(f"use must be 'population' or 'subject', not {use!r}")
     alpha_avg = np.asarray(alpha_avg, float)
     sigma_a, sigma_s_prime = scattering_from_albedo(alpha_avg, sigma_tr, eta)   # Eq. 16 inverted
-    return {"sites": per_site, "model": model, "sigma_tr_source": use,
+    return {"sites": per_site, "model": model, "site_models": site_models, "sigma_tr_source": use,
             "sigma_tr_subject_forehead_cheek": subject_avg.tolist(),
             "sigma_tr": np.asarray(sigma_tr).tolist(), "alpha_avg": alpha_avg.tolist(),
             "sigma_a": np.asarray(sigma_a).tolist(), "sigma_s_prime": np.asarray(sigma_s_prime).tolist(),

@@ -152,9 +152,11 @@ def _subsurface_html(derivatives: Path, truth: dict) -> str:
                       for name, key in (("alpha_avg", "alpha_avg"), ("sigma_tr used (mm^-1)", "sigma_tr"),
                                         ("sigma_a (mm^-1)", "sigma_a"), ("sigma_s' (mm^-1)", "sigma_s_prime")))
     return f"""<h2>Subsurface</h2>
-<p>sigma_tr (mm^-1) at each fiber site from the classic dipole and from photon beam diffusion (pbd), fitted to
-R(r) of the simulated head, whose skin profile comes from an independent Monte Carlo transport. The dipole's
-low bias is the known limitation of the diffusion dipole (docs/subsurface.md).</p>
+<p>sigma_tr (mm^-1) at each fiber site from the classic dipole, from photon beam diffusion (pbd) and from PBD
+corrected by the fitter's own Monte Carlo table at skin's g = 0.9 (pbd_mc; another seed and photon count than the
+head's), fitted to R(r) of the simulated head, whose skin profile comes from an independent Monte Carlo transport.
+The dipole's low bias is the known limitation of the diffusion dipole; PBD's, at low absorption, that of its
+similarity source for forward scattering (docs/subsurface.md).</p>
 <table><tr><th>site</th><th>model</th><th>r</th><th>g</th><th>b</th><th>bias r</th><th>bias g</th><th>bias b</th></tr>
 {''.join(rows)}{truth_row}</table>
 <p>The face model's spatially uniform scattering parameters come from the average albedo by inverting Eq. 16
