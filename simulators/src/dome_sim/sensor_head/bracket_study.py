@@ -36,7 +36,7 @@ from fiber_sensor.bracket_plan import HALF_PAPER_BUDGET_S, DynamicRangePlan
 from skin_model.subsurface import fit_profile
 
 PLANS = ("full", "adaptive", "sparse", "full_repeat")
-PROFILE_MODELS = ("dipole", "pbd")
+PROFILE_MODELS = ("dipole", "pbd", "pbd_mc")
 # The simulated skin types: Table 1's forehead and cheek, three subjects each (sigma_tr drawn per subject;
 # together 0.14-2.8 / mm, the most and the least translucent of the draws 0-7).  Draws whose sigma_t'
 # exceeds ~5.9 / mm (forehead 2, neck 0) are not tallied by the unit-scale Monte Carlo

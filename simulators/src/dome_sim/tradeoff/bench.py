@@ -43,7 +43,7 @@ from pathlib import Path
 import numpy as np
 
 from skin_model.bench.pareto import front_svg, pareto_front
-from skin_model.pipeline.presets import DEFAULT, PRESETS
+from skin_model.pipeline.presets import DEFAULT, PRESETS, PROFILE_MODELS
 
 GRID = {"full": {"default": (45, 57), "coarse": (32, 41), "dense": (63, 81), "warm": (24, 31)},
         "quick": {"default": (32, 41), "coarse": (24, 31), "dense": (45, 57), "warm": (16, 21)}}
@@ -155,7 +155,7 @@ def run_fiber(scale: str, folder: Path, say) -> dict:
     models = {m: {"fit_s_median": float(np.median([s[p]["fit_s"][m] for s in sites for p in ("full", "sparse")])),
                   "median_abs_error_vs_truth": float(np.median([np.abs(s["full"]["error_vs_truth"][m])
                                                                 for s in sites]))}
-              for m in ("dipole", "pbd")}
+              for m in PROFILE_MODELS}
     return {"sites": sites, "plans": plans, "profile_models": models, "fast_budget_s": fast_budget,
             "undetermined_channels": [f"{s['site']} {s['subject']} {'rgb'[c]}" for s in sites
                                       for c in range(3) if not s["determined"][c]]}
