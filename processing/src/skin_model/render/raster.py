@@ -91,11 +91,10 @@ class PixelCoverage:
 
 def rasterize_view(camera: PinholeCamera, vertices_mm: np.ndarray, faces: np.ndarray) -> PixelCoverage:
     """The triangles (front faces only) seen through each pixel of ``camera``."""
-    cam = vertices_mm @ camera.R.T + camera.t_mm
-    z = cam[:, 2]
-    with np.errstate(divide="ignore", invalid="ignore"):
-        sx = camera.K[0, 0] * cam[:, 0] / z + camera.K[0, 1] * cam[:, 1] / z + camera.K[0, 2]
-        sy = camera.K[1, 1] * cam[:, 1] / z + camera.K[1, 2]
+    # vertices through the lens; a triangle spans a few pixels, so its edges stay straight
+    # to well under a hundredth of a pixel after the (smooth) distortion
+    uv, z = camera.project(vertices_mm)
+    sx, sy = uv[:, 0], uv[:, 1]
     v = vertices_mm
     fn = np.cross(v[faces[:, 1]] - v[faces[:, 0]], v[faces[:, 2]] - v[faces[:, 0]])
     centroid = v[faces].mean(axis=1)

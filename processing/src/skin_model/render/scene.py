@@ -82,7 +82,9 @@ def scaled_camera(camera: PinholeCamera, width: int | None) -> PinholeCamera:
     K[0, 1] *= s
     K[0, 2] = s * (camera.K[0, 2] + 0.5) - 0.5
     K[1, 2] = s * (camera.K[1, 2] + 0.5) - 0.5
-    return PinholeCamera(camera.name, K, camera.R, camera.t_mm, int(width), max(1, int(round(camera.height * s))))
+    # the lens acts on normalised coordinates: the same dist at any resolution
+    return PinholeCamera(camera.name, K, camera.R, camera.t_mm, int(width), max(1, int(round(camera.height * s))),
+                         camera.dist)
 
 
 def scene_for_dome(cameras: dict, lights, camera: str, led: int, face_centre_mm, width: int | None = None,
