@@ -22,9 +22,11 @@ the class-I subdivision.
 from __future__ import annotations
 
 import math
+from dataclasses import replace
 
 import numpy as np
 
+from dome_sim.lens import LENS_25MM, camera_lenses
 from dome_sim.rig import CameraSpec, LedSpec, Rig
 
 FULL_WIDTH_PX = 1300
@@ -95,7 +97,7 @@ def paper_rig(seed: int = 0, size_px: int = FULL_WIDTH_PX, n_leds: int = 150,
               field_of_view_mm: float = 330.0,
               camera_layout_deg: tuple[tuple[float, float], ...] = CAMERA_LAYOUT_DEG,
               led_mount_sigma_mm: float = 2.0, camera_aim_sigma_mm: float = 8.0,
-              frame_rate_hz: float = 12.0) -> Rig:
+              frame_rate_hz: float = 12.0, lens: bool = False) -> Rig:
     """The paper's dome: ``n_leds`` LEDs on a geodesic dome and 16 cameras at 12 fps.
 
     Parameters
@@ -110,6 +112,9 @@ def paper_rig(seed: int = 0, size_px: int = FULL_WIDTH_PX, n_leds: int = 150,
         Width of the field seen at the head centre.
     camera_layout_deg : tuple of (elevation_deg, azimuth_deg)
         One entry per camera; trigger line ``i`` drives camera ``i``.
+    lens : bool
+        Each camera behind its own unit of :data:`dome_sim.lens.LENS_25MM` (its
+        own random stream: the rest of the rig is the same); False: ideal pinholes.
 
     Returns
     -------
@@ -140,7 +145,9 @@ def paper_rig(seed: int = 0, size_px: int = FULL_WIDTH_PX, n_leds: int = 150,
                                width=width, height=height,
                                gain=float(1.3e6 * rng.uniform(0.9, 1.1)),
                                device_tick_offset=int(rng.integers(1000, 9000))))
-    meta = {"kind": "paper", "size_px": width, "scale": width / FULL_WIDTH_PX,
+    if lens:
+        cams = [replace(c, dist=d) for c, d in zip(cams, camera_lenses(seed, len(cams)))]
+    meta = {"kind": "paper", "size_px": width, "lens": LENS_25MM.name if lens else "pinhole", "scale": width / FULL_WIDTH_PX,
             "led_radius_mm": led_radius_mm, "camera_radius_mm": camera_radius_mm,
             "camera_layout_deg": [list(x) for x in camera_layout_deg]}
     return Rig(leds=leds, cameras=cams, frame_rate_hz=frame_rate_hz, seed=seed, meta=meta)

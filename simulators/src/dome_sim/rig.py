@@ -14,6 +14,8 @@ from dataclasses import asdict, dataclass, field
 
 import numpy as np
 
+from skin_model.geometry.lens import distort, undistort
+
 
 @dataclass
 class LedSpec:
@@ -37,6 +39,8 @@ class CameraSpec:
     electrons_per_count: float = 4.0   # sets shot noise: var(counts) = signal / electrons_per_count
     bit_depth: int = 12
     device_tick_offset: int = 0  # the camera's clock against the controller's
+    # the lens's Brown-Conrady terms (k1, k2, p1, p2, k3), OpenCV's order (dome_sim.lens); zero: a pinhole
+    dist: tuple[float, float, float, float, float] = (0.0, 0.0, 0.0, 0.0, 0.0)
 
     @property
     def saturation(self) -> int:
@@ -58,12 +62,23 @@ class CameraSpec:
                          [0.0, self.focal_px, (self.height - 1) / 2],
                          [0.0, 0.0, 1.0]])
 
+    def ideal_pixels(self, uv: np.ndarray) -> np.ndarray:
+        """Where the pinhole without the lens would image what pixel positions ``uv`` (..., 2) see."""
+        K = self.intrinsics()
+        xy = undistort((uv - K[:2, 2]) / self.focal_px, self.dist)
+        return xy * self.focal_px + K[:2, 2]
+
+    def lens_pixels(self, uv_ideal: np.ndarray) -> np.ndarray:
+        """Pixel positions (..., 2) through the lens of the pinhole's positions ``uv_ideal`` (..., 2)."""
+        K = self.intrinsics()
+        return distort((uv_ideal - K[:2, 2]) / self.focal_px, self.dist) * self.focal_px + K[:2, 2]
+
     def geometry_json(self) -> dict:
         """The camera's geometric calibration, in the format processing reads."""
         R = self.rotation()
         t = -R @ np.asarray(self.position_mm, float)
         return {"name": self.name, "width": self.width, "height": self.height,
-                "K": self.intrinsics().tolist(), "R": R.tolist(), "t_mm": t.tolist(),
+                "K": self.intrinsics().tolist(), "R": R.tolist(), "t_mm": t.tolist(), "dist": list(self.dist),
                 "black_level": self.black_level, "saturation": self.saturation,
                 "trigger_line": self.trigger_line}
 

@@ -24,7 +24,9 @@ given), ``n_leds``, ``n_cameras``, ``size_px``, ``seed``, ``scene``
 rig; ``fluorilon``), ``subject_seed``, ``sensor`` (``full``: the calibration
 rig's sensor model, the default on the paper rig; ``linear``), ``noise``,
 ``faults`` ({camera or "*": {drop_fraction, corrupt_fraction}}), ``workdir``,
-``fiber_seed``, ``fiber_photons``, ``fiber_time_scale``, ``fiber_leak_at_capture``.
+``fiber_seed``, ``fiber_photons``, ``fiber_time_scale``, ``fiber_leak_at_capture``,
+``lens`` (true, the default on the paper rig: each camera behind its own 25 mm lens,
+:mod:`dome_sim.lens`; false: ideal pinholes; give the calibration rig the same).
 """
 
 from __future__ import annotations
@@ -148,7 +150,7 @@ def _rig(options: dict):
     if _is_demo(options):
         return demo_rig(int(options.get("n_leds", 24)), int(options.get("n_cameras", 3)),
                         int(options.get("size_px", 160)), int(options.get("seed", 7)))
-    return paper_sim_rig(**{k: options[k] for k in ("seed", "size_px", "n_leds") if k in options})
+    return paper_sim_rig(**{k: options[k] for k in ("seed", "size_px", "n_leds", "lens") if k in options})
 
 
 def _scene(name: str, options: dict):
@@ -160,7 +162,7 @@ def _scene(name: str, options: dict):
 
 
 OPTIONS = frozenset({"n_leds", "n_cameras", "size_px", "seed", "scene", "noise", "faults", "workdir", "paper",
-                     "rig", "sensor", "subject_seed",
+                     "rig", "sensor", "subject_seed", "lens",
                      "fiber_seed", "fiber_photons", "fiber_time_scale", "fiber_leak_at_capture"})
 
 

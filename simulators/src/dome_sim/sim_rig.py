@@ -21,16 +21,17 @@ from dome_sim.geodesic import paper_rig
 from dome_sim.rig import Rig
 from dome_sim.sensor import SensorModel
 
-SIM_RIG = {"seed": 3, "size_px": 320, "n_leds": 150}
+SIM_RIG = {"seed": 3, "size_px": 320, "n_leds": 150, "lens": True}
 SENSORS = ("full", "linear")
 # the fiber sensor head's manufacturing errors (dome_sim.sensor_head.SensorHeadSim), drawn from the seed
 FIBER_HEAD = {"radius_error_mm": 0.03, "spot_jitter_px": 0.3}
 
 
 def paper_sim_rig(seed: int = SIM_RIG["seed"], size_px: int = SIM_RIG["size_px"],
-                  n_leds: int = SIM_RIG["n_leds"]) -> Rig:
-    """The paper's geodesic dome (:func:`dome_sim.geodesic.paper_rig`) at the simulated rig's defaults."""
-    return paper_rig(seed=int(seed), size_px=int(size_px), n_leds=int(n_leds))
+                  n_leds: int = SIM_RIG["n_leds"], lens: bool = SIM_RIG["lens"]) -> Rig:
+    """The paper's geodesic dome (:func:`dome_sim.geodesic.paper_rig`) at the simulated rig's defaults:
+    ``lens`` puts each camera behind its own 25 mm lens (:mod:`dome_sim.lens`), False gives pinholes."""
+    return paper_rig(seed=int(seed), size_px=int(size_px), n_leds=int(n_leds), lens=bool(lens))
 
 
 def calibration_sensor(cam, name: str, seed: int, noise: bool = True) -> SensorModel:

@@ -49,6 +49,7 @@ class DemoSettings:
     scene: str = "face"
     sensor: str = "full"
     map_size: int = 512
+    lens: bool = SIM_RIG["lens"]
 
 
 @dataclass
@@ -64,7 +65,7 @@ class Progress:
 
 def rig_options(settings: DemoSettings) -> dict:
     """The options every provider of the one simulated rig is given."""
-    return {"n_leds": settings.n_leds, "size_px": settings.size_px, "seed": settings.seed}
+    return {"n_leds": settings.n_leds, "size_px": settings.size_px, "seed": settings.seed, "lens": settings.lens}
 
 
 def _calibrate(store: Path, settings: DemoSettings) -> Path:

@@ -227,10 +227,16 @@ class MeshRenderer:
             cache.popitem(last=False)
         return value
 
-    def _raster(self, verts, R, centre, focal, cx, cy, height, width):
+    def _raster(self, verts, R, centre, focal, cx, cy, height, width, lens=None):
+        """Z-buffer of the mesh seen from ``centre``; ``lens`` maps the pinhole's pixel positions (N, 2)
+        to the frame's (a camera's :meth:`CameraSpec.lens_pixels`; triangles of a few pixels stay
+        straight through a smooth lens to well under a hundredth of a pixel)."""
         x = (verts - centre) @ R.T
         z = x[:, 2]
         sx, sy = focal * x[:, 0] / z + cx, focal * x[:, 1] / z + cy
+        if lens is not None:
+            with np.errstate(invalid="ignore", over="ignore"):
+                sx, sy = np.moveaxis(lens(np.stack([sx, sy], -1)), -1, 0)
         zbuf = np.full((height, width), np.inf)
         tri = np.full((height, width), -1, np.int32)
         b1, b2 = np.zeros((height, width)), np.zeros((height, width))
@@ -249,7 +255,7 @@ class MeshRenderer:
         rot = np.eye(3) if t_s is None or s.motion is None else s.motion.pose(t_s)[0]
         K, centre = cam.intrinsics(), np.asarray(cam.position_mm, float)
         _, tri, b1, b2 = self._raster(verts, cam.rotation(), centre, K[0, 0], K[0, 2], K[1, 2],
-                                      cam.height, cam.width)
+                                      cam.height, cam.width, cam.lens_pixels)
         pix = np.flatnonzero(tri.ravel() >= 0)
         f = s.faces[tri.ravel()[pix]]
         w = np.stack([1.0 - b1.ravel()[pix] - b2.ravel()[pix], b1.ravel()[pix], b2.ravel()[pix]], 1)

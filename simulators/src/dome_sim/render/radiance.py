@@ -18,8 +18,9 @@ def camera_rays(cam: CameraSpec) -> tuple[np.ndarray, np.ndarray]:
     """Ray origin (3,) and unit directions (H, W, 3) through pixel centres, in world space."""
     K = cam.intrinsics()
     R = cam.rotation()
-    u, v = np.meshgrid(np.arange(cam.width), np.arange(cam.height))
-    pix = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u, float)], -1)
+    u, v = np.meshgrid(np.arange(cam.width, dtype=float), np.arange(cam.height, dtype=float))
+    ideal = cam.ideal_pixels(np.stack([u, v], -1))           # through the lens
+    pix = np.concatenate([(ideal - K[:2, 2]) / cam.focal_px, np.ones(u.shape + (1,))], -1)
     dirs = pix @ R           # camera-to-world is R^T; row vectors times R
     dirs /= np.linalg.norm(dirs, axis=-1, keepdims=True)
     return np.asarray(cam.position_mm, float), dirs

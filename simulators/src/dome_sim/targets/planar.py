@@ -42,18 +42,23 @@ _SUMMED_AREA: dict = {}
 
 
 def plane_homography(cam: CameraSpec, where: TargetPose) -> np.ndarray:
-    """H (3, 3) with lambda (u, v, 1) = H (x, y, 1) for target-frame points (x, y) of the plane."""
+    """H (3, 3) with lambda (u, v, 1) = H (x, y, 1) for target-frame points (x, y) of the plane, (u, v)
+    the pinhole's pixel positions before the lens (:meth:`CameraSpec.ideal_pixels` maps the frame's to them)."""
     K, R = cam.intrinsics(), cam.rotation()
     C = np.asarray(cam.position_mm, float)
     ex, ey = where.R[:, 0], where.R[:, 1]
     return K @ R @ np.column_stack([ex, ey, np.asarray(where.centre_mm, float) - C])
 
 
+def _homogeneous(uv: np.ndarray) -> np.ndarray:
+    return np.concatenate([uv, np.ones(uv.shape[:-1] + (1,))], -1)
+
+
 def pixel_corner_coords(cam: CameraSpec, where: TargetPose) -> np.ndarray:
     """Target-frame points (H+1, W+1, 2) of the pixel corners (pixel centres are integers)."""
     Hinv = np.linalg.inv(plane_homography(cam, where))
     u, v = np.meshgrid(np.arange(cam.width + 1, dtype=float) - 0.5, np.arange(cam.height + 1, dtype=float) - 0.5)
-    q = np.stack([u, v, np.ones_like(u)], -1) @ Hinv.T
+    q = _homogeneous(cam.ideal_pixels(np.stack([u, v], -1))) @ Hinv.T
     return q[..., :2] / q[..., 2:3]
 
 
@@ -65,7 +70,7 @@ def subpixel_target_coords(cam: CameraSpec, where: TargetPose, s: int) -> np.nda
     out = []
     for dv in offs:
         for du in offs:
-            q = np.stack([u + du, v + dv, np.ones_like(u)], -1) @ Hinv.T
+            q = _homogeneous(cam.ideal_pixels(np.stack([u + du, v + dv], -1))) @ Hinv.T
             out.append(q[..., :2] / q[..., 2:3])
     return np.stack(out)
 

@@ -47,6 +47,8 @@ class SimCalibrationRig:
     seed : int, seeds the rig, the beams, the sensors and the noise
     sensor : ``full`` (the rich sensor model) or ``linear`` (the capture rig's ideal camera:
         linear, no mosaic, vignetting or crosstalk), as the capture rig's option of that name
+    lens : bool, the cameras' lenses (:mod:`dome_sim.lens`); False: ideal pinholes, as the
+        capture rig's option of that name
     day : float, days since day 0 (LED drift)
     dimmed : dict, channel -> factor, LEDs dimmed on this day
     """
@@ -54,8 +56,9 @@ class SimCalibrationRig:
     def __init__(self, size_px: int = SIM_RIG["size_px"], n_leds: int = SIM_RIG["n_leds"],
                  seed: int = SIM_RIG["seed"], day: float = 0.0,
                  dimmed: dict | None = None, missing_cameras=(), target_offset_mm=(0.0, 0.0, 0.0),
-                 overexpose: float = 1.0, noise: bool = True, fiber: bool = True, sensor: str = "full"):
-        self.rig = paper_sim_rig(seed=seed, size_px=size_px, n_leds=n_leds)
+                 overexpose: float = 1.0, noise: bool = True, fiber: bool = True, sensor: str = "full",
+                 lens: bool = SIM_RIG["lens"]):
+        self.rig = paper_sim_rig(seed=seed, size_px=size_px, n_leds=n_leds, lens=lens)
         self.leds = LedModel.from_rig(self.rig, seed=seed)
         for ch, factor in (dimmed or {}).items():
             self.leds = self.leds.with_dimmed(int(ch), factor, from_day=0.0)
