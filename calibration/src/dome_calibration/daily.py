@@ -132,7 +132,7 @@ def step_geometry(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> St
 
 
 def _pinholes(state: DailyState) -> dict[str, PinholeCamera]:
-    return {c: PinholeCamera(c, g.K, g.R, g.t_mm, g.width, g.height) for c, g in state.geometry.items()}
+    return {c: PinholeCamera(c, g.K, g.R, g.t_mm, g.width, g.height, g.dist) for c, g in state.geometry.items()}
 
 
 def step_colour(rig: CalibrationRig, state: DailyState, plan: DailyPlan) -> StepResult:

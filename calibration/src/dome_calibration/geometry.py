@@ -32,6 +32,13 @@ from dome_calibration.targets import TargetPose, pose
 MIN_CORNERS = 8            # fewer corners in a view and its pose is not worth a view
 MIN_VIEWS = 3              # Zhang's method needs at least three planar views
 REPROJECTION_LIMIT_PX = 0.5   # a camera whose refined rms exceeds this fails the step
+# The lens models a camera's fit chooses between (OpenCV flags, free distortion terms).  The dome's
+# 25 mm lenses see a narrow field (corner at normalised radius 0.2): k2 moves the corner by k2 r^5 f,
+# 1/25 of what k1 does, so the board's corners cannot tell it from noise (free, it came out -6.0 to
+# +5.6 on a distortion-free rig, 1.5 px at the corners); decentering (p1, p2) trades off with the
+# principal point.  Both stay zero; k1 alone is kept only where Schwarz's criterion finds it.
+_FIXED = cv2.CALIB_FIX_K2 | cv2.CALIB_FIX_K3 | cv2.CALIB_ZERO_TANGENT_DIST
+LENS_MODELS = {"none": (_FIXED | cv2.CALIB_FIX_K1, 0), "k1": (_FIXED, 1)}
 MAX_VIEW_DEG = 60.0        # views more oblique than this localise corners worse (measured: 0.28 -> 0.13 px)
 
 
@@ -115,32 +122,24 @@ class CameraGeometry:
     n_views: int
     n_corners: int
     residuals_px: np.ndarray        # (N, 2) of the joint fit, for the QC plot
+    lens_model: str = "k1"          # the key of LENS_MODELS the fit chose
 
     def to_json(self) -> dict:
         return {"name": self.name, "width": self.width, "height": self.height, "K": self.K.tolist(),
                 "R": self.R.tolist(), "t_mm": self.t_mm.tolist(), "dist": self.dist.tolist(),
-                "reprojection_rms_px": self.reprojection_rms_px, "views": self.n_views,
-                "corners": self.n_corners}
+                "lens_model": self.lens_model, "reprojection_rms_px": self.reprojection_rms_px,
+                "views": self.n_views, "corners": self.n_corners}
 
 
 class GeometryError(ValueError):
     """Views that cannot calibrate a camera; the message says why and what to do."""
 
 
-def calibrate_geometry(name: str, detections: list[Detection], width: int, height: int) -> CameraGeometry:
-    """Intrinsics from planar views, then a joint refinement in the dome frame.
+def _fit(views: list[Detection], width: int, height: int, flags: int):
+    """Zhang's planar fit, oblique views dropped, then the joint refinement in the dome frame.
 
-    Parameters
-    ----------
-    detections : list of Detection, the views of this camera (at known poses)
-    width, height : int, image size in pixels
+    Returns (K, dist (5,), rvec, tvec, residuals (N, 2) px, views used).
     """
-    views = [d for d in detections if d is not None]
-    if len(views) < MIN_VIEWS:
-        raise GeometryError(f"camera {name} saw the ChArUco board in {len(views)} of the fixture "
-                            f"positions; it needs {MIN_VIEWS}: check that the board was on the fixture "
-                            "and that the camera's lens is clean and focused")
-    flags = cv2.CALIB_ZERO_TANGENT_DIST | cv2.CALIB_FIX_K3
     obj = [d.target_mm.astype(np.float32) for d in views]
     img = [d.image_px.astype(np.float32) for d in views]
     _, K, dist, rvecs, _ = cv2.calibrateCamera(obj, img, (width, height), None, None, flags=flags)
@@ -155,12 +154,35 @@ def calibrate_geometry(name: str, detections: list[Detection], width: int, heigh
     pix = np.concatenate(img)
     # joint refinement: every corner at its known dome position, one camera pose
     ok, rvec, tvec = cv2.solvePnP(world, pix, K, dist, flags=cv2.SOLVEPNP_ITERATIVE)
-    flags_joint = flags | cv2.CALIB_USE_INTRINSIC_GUESS
-    _, K, dist, rvecs, tvecs = cv2.calibrateCamera([world], [pix], (width, height), K, dist,
-                                                   [rvec], [tvec], flags=flags_joint)
-    R, _ = cv2.Rodrigues(rvecs[0])
+    _, K, dist, rvecs, tvecs = cv2.calibrateCamera([world], [pix], (width, height), K, dist, [rvec], [tvec],
+                                                   flags=flags | cv2.CALIB_USE_INTRINSIC_GUESS)
     proj, _ = cv2.projectPoints(world, rvecs[0], tvecs[0], K, dist)
-    res = proj.reshape(-1, 2) - pix
+    return K, dist.ravel()[:5], rvecs[0], tvecs[0], proj.reshape(-1, 2) - pix, views
+
+
+def bic(residuals_px: np.ndarray, n_params: int) -> float:
+    """Schwarz's criterion of a least-squares fit: n ln(RSS / n) + k ln(n), n the residual count."""
+    n = residuals_px.size
+    return n * np.log(max(float(np.sum(residuals_px**2)), 1e-300) / n) + n_params * np.log(n)
+
+
+def calibrate_geometry(name: str, detections: list[Detection], width: int, height: int) -> CameraGeometry:
+    """Intrinsics from planar views, then a joint refinement in the dome frame, at the lens model
+    of :data:`LENS_MODELS` that Schwarz's criterion (:func:`bic`) prefers on the joint fit.
+
+    Parameters
+    ----------
+    detections : list of Detection, the views of this camera (at known poses)
+    width, height : int, image size in pixels
+    """
+    views = [d for d in detections if d is not None]
+    if len(views) < MIN_VIEWS:
+        raise GeometryError(f"camera {name} saw the ChArUco board in {len(views)} of the fixture "
+                            f"positions; it needs {MIN_VIEWS}: check that the board was on the fixture "
+                            "and that the camera's lens is clean and focused")
+    fits = {model: _fit(views, width, height, flags) for model, (flags, _) in LENS_MODELS.items()}
+    model = min(fits, key=lambda m: bic(fits[m][4], LENS_MODELS[m][1]))
+    K, dist, rvec, tvec, res, used = fits[model]
     rms = float(np.sqrt(np.mean(np.sum(res**2, axis=1))))
-    return CameraGeometry(name, K, dist.ravel()[:5], R, tvecs[0].ravel(), width, height, rms,
-                          len(views), len(pix), res)
+    return CameraGeometry(name, K, dist, cv2.Rodrigues(rvec)[0], tvec.ravel(), width, height, rms,
+                          len(used), len(res), res, model)

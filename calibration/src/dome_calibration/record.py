@@ -43,7 +43,8 @@ def inherit(state: DailyState, folder: Path, run: set) -> list[str]:
         state.geometry = {c["name"]: CameraGeometry(
             c["name"], np.asarray(c["K"]), np.asarray(c.get("dist", np.zeros(5))), np.asarray(c["R"]),
             np.asarray(c["t_mm"]), c["width"], c["height"], c.get("reprojection_rms_px", float("nan")),
-            c.get("views", 0), c.get("corners", 0), np.zeros((0, 2))) for c in cams}
+            c.get("views", 0), c.get("corners", 0), np.zeros((0, 2)),
+            c.get("lens_model", "k1, k2")) for c in cams}          # sets before the lens model: k1, k2 fitted
         parts.append("geometry")
     if "colour" not in run:
         state.colour = {c["name"]: np.asarray(c["colour_matrix"]) for c in cams if "colour_matrix" in c}
