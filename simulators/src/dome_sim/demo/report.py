@@ -3,8 +3,9 @@
 Only the simulator knows the truth (``truth/`` beside the session), so the
 comparison lives here, not in processing.  For the head: raw frames with
 their saturation, the HDR merge, albedo, rho_s, m and normal maps seen from
-the most frontal camera, and the per-region table of
-:mod:`dome_sim.demo.truth_compare`.  For the homogeneous sphere: the
+the most frontal camera, the per-region table of
+:mod:`dome_sim.demo.truth_compare`, and each camera's calibrated lens distortion at the
+frame corners against the simulated lens (:mod:`dome_sim.demo.lens_report`).  For the homogeneous sphere: the
 foundation's table (albedo and rho_s within 5 %, m within 10 %).
 """
 
@@ -16,10 +17,12 @@ from pathlib import Path
 
 import numpy as np
 
+from skin_model.geometry.camera import PinholeCamera
 from skin_model.hdr import merge_hdr
 from skin_model.io.session import Session
 from dome_sim.demo.png import data_uri, tonemap
 from dome_sim.demo.fig7 import fig7_html
+from dome_sim.demo.lens_report import lens_html, lens_rows
 from dome_sim.demo.truth_compare import MIN_VERTICES, TOLERANCES as REGION_TOLERANCES, region_table
 
 TOLERANCES = {"albedo": 0.05, "rho_s": 0.05, "m": 0.10}
@@ -49,13 +52,11 @@ def compare(summary: dict, truth: dict) -> list[dict]:
 
 def _vertex_view(params: dict, values: np.ndarray, cam_doc: dict) -> np.ndarray:
     """Splat per-vertex RGB ``values`` (V, 3) in [0, 1] into a camera's view (front-most vertex per pixel)."""
-    K, R, t = (np.asarray(cam_doc[k], float) for k in ("K", "R", "t_mm"))
-    v = params["vertices"] @ R.T + t
-    uv = v[:, :2] / v[:, 2:3] * np.diag(K)[:2] + K[:2, 2]
+    uv, z_mm = PinholeCamera.from_json(cam_doc).project(params["vertices"])     # through the calibrated lens
     img = np.zeros((cam_doc["height"], cam_doc["width"], 3))
     depth = np.full(img.shape[:2], np.inf)
     ok = np.all(np.isfinite(values), axis=1)
-    for (u, w), z, a in zip(np.rint(uv[ok]).astype(int), v[ok, 2], values[ok]):
+    for (u, w), z, a in zip(np.rint(uv[ok]).astype(int), z_mm[ok], values[ok]):
         for du in (-2, -1, 0, 1, 2):          # vertices are up to ~2 px apart at the demo's sizes
             for dv in (-2, -1, 0, 1, 2):
                 x, y = u + du, w + dv
@@ -225,6 +226,7 @@ td:first-child{{text-align:left}} .ok{{color:#070}} .bad{{color:#b00;font-weight
 median {summary['samples_per_vertex_median']:.0f} BRDF samples per lumitexel.</p>
 {table}
 {fig7}
+{lens_html(lens_rows(geometry, truth["rig"]["cameras"]))}
 <h2>Images</h2>{figs}
 <h2>Maps</h2>{maps}
 {_subsurface_html(derivatives, truth)}
