@@ -59,11 +59,21 @@ def free_port(host: str = DEFAULT_HOST) -> int:
 
 
 def bind_socket(host: str, port: int) -> socket.socket:
-    """A listening socket on ``host:port``; UsageError naming the port when it is taken."""
+    """A listening socket on ``host:port``; UsageError naming the port when it is taken.
+
+    The socket is made with ``IPPROTO_TCP`` named, not the default protocol 0:
+    asyncio switches Nagle's algorithm off (``TCP_NODELAY``) only on accepted
+    sockets whose ``proto`` says TCP, and uvicorn writes a reply's headers and
+    its body in two sends.  With Nagle on, the body waited for the client's
+    delayed acknowledgement of the headers: 40-44 ms on every request on
+    Linux loopback, whatever its work (issue 25).  ``TCP_NODELAY`` is also set
+    on the listener, which Linux copies to every connection it accepts.
+    """
     family = socket.AF_INET6 if ":" in host else socket.AF_INET
-    sock = socket.socket(family, socket.SOCK_STREAM)
+    sock = socket.socket(family, socket.SOCK_STREAM, socket.IPPROTO_TCP)
     try:
         sock.setsockopt(socket.SOL_SOCKET, socket.SO_REUSEADDR, 1)
+        sock.setsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY, 1)
         sock.bind((host.strip("[]"), port))
         sock.listen(2048)
     except OSError as exc:
