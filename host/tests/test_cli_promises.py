@@ -66,10 +66,11 @@ def test_global_options_go_before_or_after_the_noun(tmp_path, capsys, argv):
 def test_store_before_a_noun_that_has_none_is_refused(tmp_path, capsys):
     code, doc, _ = dome(capsys, "--json", "--store", tmp_path, "bench", "hdr", "--help")
     assert code == 0                     # --help wins, as argparse does
-    # `dome fiber` works on a session folder, never on a store
-    code, doc, err = dome(capsys, "--json", "--store", tmp_path, "fiber", "measure", "--sim", "--site", "forehead",
-                          "--session", tmp_path)
-    assert code == EXIT_USAGE and "no store" in doc["error"]
+    # `dome rig check` works on a rig config, never on a store: refused in either place, in one sentence
+    for argv in (["--json", "--store", tmp_path, "rig", "check", "--config", tmp_path / "rig.toml"],
+                 ["rig", "check", "--config", tmp_path / "rig.toml", "--json", "--store", tmp_path]):
+        code, doc, err = dome(capsys, *argv)
+        assert code == EXIT_USAGE and "works on no store" in doc["error"]
 
 
 def test_dome_store_is_the_default_of_every_noun(tmp_path, capsys, monkeypatch):

@@ -1,5 +1,7 @@
 """``dome fiber measure --site forehead|cheek|chin``: one subsurface measurement site.
 
+``--session`` is the session's folder, or its uid in ``--store``'s catalog.
+
 The measurement itself is :mod:`dome_host.session.fiber_site`; this module
 parses and prints.
 """
@@ -8,6 +10,8 @@ from __future__ import annotations
 
 from pathlib import Path
 
+from dome_host.commands.options import add_store_argument
+from dome_host.commands.session_ref import session_folder_of
 from dome_host.errors import UsageError
 from dome_host.rigs.lab_config import load_lab_config
 from dome_host.rigs.providers import add_rig_arguments, open_rig, parse_options, rig_spec
@@ -20,7 +24,9 @@ def register(nouns) -> None:
     verbs.required = True
     m = verbs.add_parser("measure", help="measure one site into a session")
     m.add_argument("--site", required=True, choices=SITES)
-    m.add_argument("--session", required=True, type=Path, help="the subject's session folder")
+    m.add_argument("--session", required=True,
+                   help="the subject's session folder, or its uid (or a unique prefix) in the store")
+    add_store_argument(m)
     m.add_argument("--fiber-calibration", type=Path,
                    help="fiber-sensor.json (default: the one of the session's calibration set)")
     m.add_argument("--adaptive", action="store_true",
@@ -49,7 +55,8 @@ def fiber_measure(args) -> dict:
     if adaptive and sparse:
         raise UsageError("--adaptive and --sparse are two bracketing plans; choose one")
     spec = rig_spec(args)
-    calibration = calibration_path(args.session, args.fiber_calibration)
+    session = session_folder_of(args.session, args.store)
+    calibration = calibration_path(session, args.fiber_calibration)
     if args.rig_config is not None and load_lab_config(args.rig_config).fiber is None:
         raise UsageError(f"the rig config {args.rig_config} has no fiber sensor head; nothing was measured",
                          hint="describe the head in [fiber] and its camera in [fiber.camera] "
@@ -57,5 +64,5 @@ def fiber_measure(args) -> dict:
     with open_rig(spec, parse_options(args.rig_opt)) as handle:
         if getattr(handle, "fiber_camera", None) is None or getattr(handle, "sensor_head", None) is None:
             raise UsageError(f"the rig {spec!r} has no fiber sensor head; nothing was measured")
-        return measure_with(handle, args.session, args.site, calibration, adaptive,
+        return measure_with(handle, session, args.site, calibration, adaptive,
                             args.temperature_c, args.setpoint_kpa, sparse=sparse, budget_s=budget_s)

@@ -2,10 +2,12 @@
 
 Global options (``--json``, ``--store``) are accepted before the noun and
 after it (``dome --json bench ingest`` and ``dome bench ingest --json`` are
-the same command): every parser of the tree declares them with the default
-``SUPPRESS``, so a value given at one level is never reset by another, and
-:func:`finish` fills in the defaults once parsing is done.  The store is
-``--store``, else ``$DOME_STORE``, else ``./store``, for every noun.
+the same command): every parser of the tree, the top one, each noun's and
+each verb's, declares them with the default ``SUPPRESS``, so a value given at
+one level is never reset by another, and :func:`finish` fills in the defaults
+once parsing is done.  The store is ``--store``, else ``$DOME_STORE``, else
+``./store``, for every noun that works on one; a verb that works on none
+refuses ``--store`` with the same sentence wherever it stands.
 """
 
 from __future__ import annotations
@@ -29,13 +31,24 @@ def add_store_argument(parser: argparse.ArgumentParser) -> None:
     parser.set_defaults(takes_store=True)
 
 
+def _declares(parser: argparse.ArgumentParser, option: str) -> bool:
+    return any(option in a.option_strings for a in parser._actions)
+
+
 def add_global_options(parser: argparse.ArgumentParser, top: bool = False) -> None:
-    """``--json`` (and, on the top parser, ``--store``) on ``parser`` and every parser below it."""
+    """``--json`` and ``--store`` on ``parser`` and every parser below it, the noun's and the verb's.
+
+    Every parser of the tree parses both, so a global option is never an
+    "unrecognized argument" in one place and a sentence in the other: a verb
+    that works on no store refuses ``--store`` in :func:`finish`, wherever it
+    was given.
+    """
     if top:
         parser.add_argument("--json", action="store_true", default=False, help=JSON_HELP)
-        parser.add_argument("--store", type=Path, default=argparse.SUPPRESS, help=STORE_HELP)
-    elif not any("--json" in a.option_strings for a in parser._actions):
+    elif not _declares(parser, "--json"):
         parser.add_argument("--json", action="store_true", default=argparse.SUPPRESS, help=JSON_HELP)
+    if not _declares(parser, "--store"):
+        parser.add_argument("--store", type=Path, default=argparse.SUPPRESS, help=STORE_HELP)
     for action in parser._actions:
         if isinstance(action, argparse._SubParsersAction):
             for sub in dict.fromkeys(action.choices.values()):

@@ -19,7 +19,8 @@ from pathlib import Path
 
 from dome_formats.session import MANIFEST_FILE
 from dome_host.commands.options import add_store_argument
-from dome_host.errors import DomeError, UsageError
+from dome_host.commands.session_ref import session_folder_of
+from dome_host.errors import DomeError
 
 # What reading a damaged session raises (JSON, zarr, the codecs, the file system); a TypeError or
 # an AttributeError is a bug and stays an internal error with its traceback.
@@ -47,16 +48,7 @@ def register(nouns) -> None:
 def session_folder(ref: str, store: Path) -> Path:
     """``ref`` (a folder, or a uid or prefix of the store's catalog) as a session folder that
     names its calibration set; UsageError or DomeError otherwise."""
-    folder = Path(ref)
-    if not (folder / MANIFEST_FILE).is_file():
-        if not (Path(store) / "catalog.sqlite").exists() and not Path(store).is_dir():
-            raise UsageError(f"{ref} is not a session folder (no {MANIFEST_FILE}) and there is no "
-                             f"store at {store} to look it up in; nothing was written",
-                             hint="give the session's folder, or its uid with --store")
-        from dome_host.catalog import Catalog
-        catalog = Catalog(store)
-        catalog.sync()
-        folder = Path(catalog.find_session(ref)["folder"])
+    folder = session_folder_of(ref, store)
     manifest_path = folder / MANIFEST_FILE
     try:
         manifest = json.loads(manifest_path.read_text())
