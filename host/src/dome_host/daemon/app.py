@@ -39,7 +39,7 @@ from dome_host.catalog import StaleCalibration
 from dome_host.daemon.guard import RequestGuard, allowed_hosts, set_cookie_header
 from dome_host.daemon.models import (UID_PREFIX, AbortReply, CaptureBody, ErrorReply, LoginBody,
                                      LoginReply, SessionList, SessionRow, StartReply, StateReply)
-from dome_host.daemon.service import DaemonService, SessionNotFound
+from dome_host.daemon.service import CaptureBusy, DaemonService, SessionNotFound
 from dome_host.daemon.stats_routes import add_stats_routes
 from dome_host.errors import EXIT_DATA, EXIT_USAGE, DomeError, UsageError
 
@@ -65,8 +65,10 @@ def _status_of(err: DomeError) -> int:
         return 409
     if isinstance(err, SessionNotFound):
         return 404
+    if isinstance(err, CaptureBusy):
+        return 409
     if isinstance(err, UsageError):
-        return 409 if "already" in err.message else 400
+        return 400
     return 409 if err.code == EXIT_DATA else 503
 
 
@@ -88,7 +90,21 @@ def create_app(service: DaemonService, token: str | None = None,
                               "Only the daemon's own Host and Origin are served; with a token, "
                               "every request needs 'Authorization: Bearer <token>' or the session "
                               "cookie of POST /api/login.")
+    _add_error_handlers(app)
+    _add_pages(app)
+    _add_capture_routes(app, service)
+    _add_login_routes(app, token)
+    _add_state_push(app, service)
+    add_stats_routes(app, stats_records, GUARDED,
+                     _error("a query parameter is not one of its values or out of its bounds"))
+    app.mount("/static", StaticFiles(directory=DASHBOARD), name="static")
+    if allowed_hosts is None:
+        allowed_hosts = hosts_of_url(service.url)
+    return RequestGuard(app, allowed_hosts, token)
 
+
+def _add_error_handlers(app: FastAPI) -> None:
+    """A DomeError as its sentence and status; an invalid request as 422 naming each field."""
     @app.exception_handler(DomeError)
     async def dome_error(_request: Request, err: DomeError):
         return JSONResponse({"ok": False, "error": err.message, "hint": err.hint, "code": err.code},
@@ -102,7 +118,11 @@ def create_app(service: DaemonService, token: str | None = None,
                              "hint": "see 'detail' for each field, and /openapi.json for the bounds",
                              "detail": detail}, status_code=422)
 
+
+def _add_pages(app: FastAPI) -> None:
+    """``/`` (the dashboard) and ``/docs`` (the API page), read once."""
     page = (DASHBOARD / "index.html").read_bytes()
+    api_page = (DASHBOARD / "api.html").read_bytes()
 
     @app.get("/", response_class=HTMLResponse, summary="the dashboard",
              responses={200: {"content": {"text/html": {}}, "description": "the dashboard page"},
@@ -115,12 +135,13 @@ def create_app(service: DaemonService, token: str | None = None,
                                               description="the daemon's token, traded for a cookie")):
         return HTMLResponse(page, headers={"cache-control": "no-store"})
 
-    api_page = (DASHBOARD / "api.html").read_bytes()
-
     @app.get("/docs", response_class=HTMLResponse, include_in_schema=False)
     async def docs():
         return HTMLResponse(api_page, headers={"cache-control": "no-store"})
 
+
+def _add_capture_routes(app: FastAPI, service: DaemonService) -> None:
+    """State, capture, abort and the sessions, each a call of ``service``."""
     @app.get("/api/state", response_model=StateReply, responses=GUARDED)
     async def state():
         return service.state()
@@ -147,6 +168,9 @@ def create_app(service: DaemonService, token: str | None = None,
                       validate: bool = False):
         return await asyncio.to_thread(service.session, ref, validate)
 
+
+def _add_login_routes(app: FastAPI, token: str | None) -> None:
+    """``/api/login`` trades the token for the session cookie; ``/api/logout`` drops it."""
     @app.post("/api/login", response_model=LoginReply,
               responses={**WITH_BODY, 401: _error("the token is wrong")})
     async def login(body: LoginBody):
@@ -163,6 +187,9 @@ def create_app(service: DaemonService, token: str | None = None,
         name, value = set_cookie_header(None)
         return JSONResponse({"ok": True}, headers={name.decode(): value.decode()})
 
+
+def _add_state_push(app: FastAPI, service: DaemonService) -> None:
+    """``/ws/state``: the state whenever it changes, and every PUSH_KEEPALIVE_S at least."""
     @app.websocket("/ws/state")
     async def ws_state(ws: WebSocket):
         await ws.accept()
@@ -178,13 +205,6 @@ def create_app(service: DaemonService, token: str | None = None,
                 await asyncio.sleep(PUSH_POLL_S)
         except (WebSocketDisconnect, RuntimeError):
             return
-
-    add_stats_routes(app, stats_records, GUARDED,
-                     _error("a query parameter is not one of its values or out of its bounds"))
-    app.mount("/static", StaticFiles(directory=DASHBOARD), name="static")
-    if allowed_hosts is None:
-        allowed_hosts = hosts_of_url(service.url)
-    return RequestGuard(app, allowed_hosts, token)
 
 
 def hosts_of_url(url: str | None) -> list[str]:

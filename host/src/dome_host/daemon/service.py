@@ -25,6 +25,10 @@ class SessionNotFound(UsageError):
     """No session, or more than one, matches a reference (the API answers 404)."""
 
 
+class CaptureBusy(UsageError):
+    """A capture is asked for while one runs (the API answers 409)."""
+
+
 class DaemonService:
     def __init__(self, store: Path, rig_spec: str | None, rig_options: dict | None = None,
                  url: str | None = None):
@@ -57,7 +61,7 @@ class DaemonService:
         """Start a capture (or a resume) on its own thread; refuses when one runs already."""
         with self._lock:
             if self.busy:
-                raise UsageError("a capture is already running",
+                raise CaptureBusy("a capture is already running",
                                  hint="wait for it to finish or abort it first")
             if request.resume:
                 request.resume = self._find(request.resume)["folder"]
