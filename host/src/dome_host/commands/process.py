@@ -8,19 +8,21 @@ A session that cannot be read (not a session folder, a corrupted ledger
 line, a truncated chunk) ends with exit 2 or 3 and a sentence saying what
 was wrong; the pipeline's ``.partial`` output folder of the failed run is
 removed, so nothing half-made is left beside the session, which is never
-changed.
+changed.  One run at a time per session: a second is refused naming the
+first (or, with ``--wait``, waits for it); the ``.partial`` folder of a run
+that was killed is named and removed by the next, which starts clean
+(:mod:`skin_model.pipeline.run_folder`, docs/data-formats.md).
 """
 
 from __future__ import annotations
 
 import json
-import shutil
 from pathlib import Path
 
 from dome_formats.session import MANIFEST_FILE
 from dome_host.commands.options import add_store_argument
 from dome_host.commands.session_ref import session_folder_of
-from dome_host.errors import DomeError
+from dome_host.errors import DomeError, UsageError
 
 # What reading a damaged session raises (JSON, zarr, the codecs, the file system); a TypeError or
 # an AttributeError is a bug and stays an internal error with its traceback.
@@ -42,6 +44,8 @@ def register(nouns) -> None:
     parser.add_argument("--preset", choices=("default", "fast", "accurate"), default="default",
                         help="time/accuracy preset of the fit knobs (skin_model.pipeline.presets; "
                              "measured in docs/accuracy-speed.md); --target-vertices overrides its density")
+    parser.add_argument("--wait", action="store_true",
+                        help="when another run processes this session, wait for it instead of refusing")
     parser.set_defaults(handler=_process)
 
 
@@ -61,27 +65,24 @@ def session_folder(ref: str, store: Path) -> Path:
     return folder
 
 
-def _partials(folder: Path) -> set[Path]:
-    derivatives = folder / "derivatives"
-    return set(derivatives.glob("*.partial")) if derivatives.is_dir() else set()
-
-
 def _process(args):
     from skin_model.errors import ProcessingError
     from skin_model.pipeline.face_model_run import process_to_face_model
     from skin_model.pipeline.presets import preset, process_options
+    from skin_model.pipeline.run_folder import RunBusy
     folder = session_folder(args.session, args.store)
-    before = _partials(folder)
     try:
         options = process_options(preset(args.preset))
         if args.target_vertices is not None:
             options["target_vertices"] = args.target_vertices
         summary = process_to_face_model(folder, progress=print, scheduler=args.scheduler,
                                         chunk_vertices=args.chunk_vertices, map_size=args.map_size,
-                                        profile_model=preset(args.preset).profile_model, **options)
-    except BaseException as exc:
-        for partial in _partials(folder) - before:       # this run's half-made output
-            shutil.rmtree(partial, ignore_errors=True)
+                                        profile_model=preset(args.preset).profile_model, wait=args.wait,
+                                        **options)
+    except RunBusy as exc:
+        raise UsageError(f"{exc}; the session {folder} is unchanged",
+                         hint="wait for that run to finish, or give --wait to start when it has") from exc
+    except Exception as exc:          # the run removed its own .partial folder (skin_model.pipeline.run_folder)
         if isinstance(exc, DATA_ERRORS) and not isinstance(exc, ProcessingError):
             raise DomeError(f"the session {folder} cannot be processed: {type(exc).__name__}: {exc}; "
                             "nothing was written and the session is unchanged",

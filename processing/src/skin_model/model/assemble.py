@@ -66,7 +66,8 @@ def face_model_from_run(derivatives, subsurface: dict, brdf_model: str = "torran
                                np.asarray(subsurface["sigma_tr"]), np.asarray(subsurface["alpha_avg"]),
                                float(subsurface.get("eta", 1.38)), str(subsurface.get("sigma_tr_source")))
     summary = json.loads((d / "summary.json").read_text()) if (d / "summary.json").exists() else {}
-    provenance = {"derivatives": str(d), "pipeline": summary.get("pipeline"), "session": summary.get("session"),
+    provenance = {"derivatives": summary.get("output") or str(d),     # the run's final name, not .partial
+                  "pipeline": summary.get("pipeline"), "session": summary.get("session"),
                   "subsurface": {k: subsurface[k] for k in ("model", "sigma_tr_source", "sites")}}
     uniform = summary.get("uniform_torrance_sparrow")
     uniform_brdf = {"torrance_sparrow": {"rho_s": uniform["rho_s"], "m": uniform["m"]}} if uniform else {}

@@ -22,7 +22,7 @@ its own module:
 
 Results go to ``derivatives/skin_model-<version>-<time>/`` of the session, a
 new folder every run, built under a ``.partial`` name and renamed when
-complete: an earlier result is never overwritten.
+complete (:mod:`.run_folder`): an earlier result is never overwritten.
 """
 
 from __future__ import annotations
@@ -40,6 +40,7 @@ from skin_model.pipeline.face_stage import (MODEL_CODES, RHO_S_MAX, face_normals
 from skin_model.pipeline.lumitexel_stage import lumitexel_stage, open_session
 from skin_model.pipeline.mesh_stage import mesh_stage
 from skin_model.pipeline import output_stage
+from skin_model.pipeline.run_folder import PARTIAL_SUFFIX, commit
 
 PIPELINE = "skin_model-0.3"
 # the names the paper-scale bench and the demo import from here
@@ -58,7 +59,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                     chunk_vertices: int = 4096, target_vertices: int | None = None, map_size: int = 2048,
                     regions: np.ndarray | None = None, region_names: dict | None = None,
                     max_uniform_lumitexels: int = 16384, refine: bool = True, write_maps: bool = True,
-                    specular_normals: str = "diffuse", stage_settings: dict | None = None) -> dict:
+                    specular_normals: str = "diffuse", stage_settings: dict | None = None,
+                    rename: bool = True) -> dict:
     """Run every stage on one session; returns the summary it also writes.
 
     Parameters
@@ -90,12 +92,15 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
         Overrides of :data:`skin_model.pipeline.stages.DEFAULTS` for every chunk (a preset's
         ``brdf_grid``, ``albedo_refine_iterations``, ``blinn_phong``:
         :func:`skin_model.pipeline.presets.stage_settings`).
+    rename : bool, default True
+        Rename ``<out>.partial`` to ``out`` when done; False leaves that to the caller, who adds
+        to the run first (:func:`skin_model.pipeline.face_model_run.process_to_face_model`).
     """
     t_start = time.perf_counter()
     session, calib_folder, scan = open_session(session_path)
     folder = Path(out or session.path / "derivatives" / (
         f"{PIPELINE}-{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%S%fZ}"))
-    partial = folder.with_name(folder.name + ".partial")
+    partial = folder.with_name(folder.name + PARTIAL_SUFFIX)
     if folder.exists() or partial.exists():
         raise ProcessingError(f"{folder} exists already; results are never overwritten")
     timings = {}
@@ -124,5 +129,6 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     summary = output_stage.summary_document(face, report, session.manifest.get("uid"), PIPELINE, V, len(store.ranges()),
                                {**timings, "total_s": time.perf_counter() - t_start}, str(folder))
     output_stage.write_summary(partial, summary)
-    partial.rename(folder)
+    if rename:
+        commit(partial, folder)
     return summary
