@@ -59,6 +59,9 @@ class ControllerProcess:
             except subprocess.TimeoutExpired:
                 self.process.kill()
                 self.process.wait()
+        for pipe in (self.process.stdout, self.process.stderr):   # closed now, not when collected:
+            if pipe is not None:                                    # a daemon opens a rig per capture
+                pipe.close()
 
 
 def start_controller(workdir: Path, extra_args: tuple[str, ...] = (), timeout_s: float = 5.0) -> ControllerProcess:

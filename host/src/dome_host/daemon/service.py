@@ -14,6 +14,7 @@ import time
 from pathlib import Path
 
 from dome_host.catalog import Catalog
+from dome_host.daemon import memory
 from dome_host.errors import DomeError, UsageError
 from dome_host.pseudonym import validate_pseudonym
 from dome_host.rigs.providers import open_rig
@@ -32,6 +33,7 @@ class CaptureBusy(UsageError):
 class DaemonService:
     def __init__(self, store: Path, rig_spec: str | None, rig_options: dict | None = None,
                  url: str | None = None):
+        memory.fix_mmap_threshold()     # frame-sized arrays in their own mappings (daemon/memory.py)
         self.store = Path(store)
         self.catalog = Catalog(self.store)
         self.catalog.sync()
@@ -94,6 +96,7 @@ class DaemonService:
             job.add_fault(self.last_error["error"], self.last_error["hint"])
             job.set_phase("failed")
         finally:
+            memory.give_back()          # the capture's frames back to the system (daemon/memory.py)
             self._bump(job)
 
     def abort(self) -> dict:
