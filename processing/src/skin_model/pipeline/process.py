@@ -22,7 +22,7 @@ its own module:
 
 Results go to ``derivatives/skin_model-<version>-<time>/`` of the session, a
 new folder every run, built under a ``.partial`` name and renamed when
-complete: an earlier result is never overwritten.
+complete (:mod:`.run_folder`): an earlier result is never overwritten.
 """
 
 from __future__ import annotations
@@ -39,6 +39,7 @@ from skin_model.pipeline.face_stage import (MODEL_CODES, RHO_S_MAX, FaceSettings
 from skin_model.pipeline.lumitexel_stage import lumitexel_stage, open_session
 from skin_model.pipeline.mesh_stage import mesh_stage
 from skin_model.pipeline import output_stage
+from skin_model.pipeline.run_folder import PARTIAL_SUFFIX, commit
 
 PIPELINE = "skin_model-0.3"
 __all__ = ["MODEL_CODES", "PIPELINE", "RHO_S_MAX", "process_session", "select_models", "uniform_fit"]
@@ -56,7 +57,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                     regions: np.ndarray | None = None, region_names: dict | None = None,
                     max_uniform_lumitexels: int = 16384, refine: bool = True, write_maps: bool = True,
                     specular_normals: str = "diffuse", stage_settings: dict | None = None,
-                    preset: dict | None = None) -> dict:
+                    preset: dict | None = None, rename: bool = True) -> dict:
     """Run every stage on one session; returns the summary it also writes.
 
     Parameters
@@ -91,12 +92,15 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     preset : dict, optional
         The preset these options came from (:func:`skin_model.pipeline.presets.process_options`), recorded
         in ``summary.json``'s ``settings`` beside the stage settings.
+    rename : bool, default True
+        Rename ``<out>.partial`` to ``out`` when done; False leaves that to the caller, who adds
+        to the run first (:func:`skin_model.pipeline.face_model_run.process_to_face_model`).
     """
     t_start = time.perf_counter()
     session, calib_folder, scan = open_session(session_path)
     folder = Path(out or session.path / "derivatives" / (
         f"{PIPELINE}-{_dt.datetime.now(_dt.timezone.utc):%Y%m%dT%H%M%S%fZ}"))
-    partial = folder.with_name(folder.name + ".partial")
+    partial = folder.with_name(folder.name + PARTIAL_SUFFIX)
     if folder.exists() or partial.exists():
         raise ProcessingError(f"{folder} exists already; results are never overwritten")
     timings = {}
@@ -128,5 +132,6 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                                             {**timings, "total_s": time.perf_counter() - t_start}, str(folder),
                                             run_settings)
     output_stage.write_summary(partial, summary)
-    partial.rename(folder)
+    if rename:
+        commit(partial, folder)
     return summary
