@@ -2,13 +2,14 @@
 
 The sphere capture scene's frames (the simulated dome's camera under one LED,
 noise-free) are compared with a render written here from the truth file alone:
-ray-sphere intersection, the beam formula of ``leds.json`` in angles, inverse
+rays through the lens by OpenCV, ray-sphere intersection, the beam formula of ``leds.json`` in angles, inverse
 square, the truth BRDF.  Before the beams reached the analytic scenes these
 frames were 1.004-1.022 of such a render, the sphere demo's albedo bias.
 """
 
 import json
 
+import cv2
 import numpy as np
 import pytest
 
@@ -39,7 +40,11 @@ def independent_counts(cam, sphere: SphereSubject, t: dict, beam: bool) -> tuple
     K, R = cam.intrinsics(), cam.rotation()
     o = np.asarray(cam.position_mm, float)
     v, u = np.mgrid[0:cam.height, 0:cam.width].astype(float)
-    d = np.stack([(u - K[0, 2]) / K[0, 0], (v - K[1, 2]) / K[1, 1], np.ones_like(u)], -1) @ R
+    # through the camera's lens by OpenCV's own inverse of its Brown-Conrady terms, not the simulator's
+    xy = cv2.undistortPoints(np.stack([u, v], -1).reshape(-1, 1, 2), K, np.asarray(cam.dist, float),
+                             criteria=(cv2.TERM_CRITERIA_COUNT | cv2.TERM_CRITERIA_EPS, 50, 1e-12))
+    xy = xy.reshape(u.shape + (2,))
+    d = np.concatenate([xy, np.ones(u.shape + (1,))], -1) @ R
     d /= np.linalg.norm(d, axis=-1, keepdims=True)
     b = d @ o                                                  # |o + s d|^2 = r^2
     disc = b * b - (o @ o - sphere.radius_mm ** 2)
