@@ -4,7 +4,8 @@ On the one simulated rig (the paper's dome, here at 150 LEDs but a tiny frame
 and a handful of the LEDs lit, to stay fast), ``CaptureJob`` captures the
 simulators' head through the native firmware: every stored frame must be
 what an independent rendering of the head under the LED that the ledger
-names, exposed for the ledger's trigger width, gives through the
+names, posed as the head's motion puts it at the step's time in the plan
+(step x the frame period asked for), exposed for the ledger's trigger width, gives through the
 calibration rig's sensor model; the truth and the scanner's mesh are beside
 the session, and the ledger's scan note names the scan.
 """
@@ -33,6 +34,7 @@ from skin_model.geometry.ply import read_mesh
 pytestmark = pytest.mark.slow
 
 SIZE_PX, LEDS, SEED = 40, (0, 37, 74, 111, 149), SIM_RIG["seed"]
+PERIOD_US = 50_000
 
 
 def test_a_face_is_captured_under_the_leds_the_trace_lit(tmp_path):
@@ -42,7 +44,7 @@ def test_a_face_is_captured_under_the_leds_the_trace_lit(tmp_path):
     with provide(options) as handle:
         assert len(handle.cameras) == 16 and len(handle.led_channels) == 150
         summary = CaptureJob(store, CaptureRequest(subject="S0011", leds=LEDS, exposures_us=(3_000, 12_000),
-                                                   frame_period_us=50_000)).run(handle)
+                                                   frame_period_us=PERIOD_US)).run(handle)
     assert summary["status"] == "complete" and summary["frames"] == 16 * 2 * len(LEDS), summary
     [session] = list(store.glob("sub-S0011/ses-*"))
     truth = json.loads((session / "truth" / "ground_truth.json").read_text())
@@ -69,7 +71,7 @@ def test_a_face_is_captured_under_the_leds_the_trace_lit(tmp_path):
         frames = raw[cam.name][:]
         for e in (e for e in ok if e["camera"] == cam.name):
             width_s = (e["mcu_end_tick"] - e["mcu_start_tick"]) / 1e6
-            expected = sensors[ci].expose(renderer.render(ci, e["led"]), width_s)
+            expected = sensors[ci].expose(renderer.render(ci, e["led"], e["step"] * PERIOD_US * 1e-6), width_s)
             got = frames[e["step"]].astype(int)
             # the LED is lit for the whole trigger (the firmware's settle precedes it), so
             # only the float rounding of dose / width can move a count, by at most 1 DN

@@ -68,3 +68,18 @@ def test_a_no_led_step_is_a_dark_step_that_still_triggers_every_camera():
     steps = plan.controller_steps()
     assert [s.is_dark for s in steps] == [True, True]
     assert all(s.level == 0 and s.trigger_mask == 0b1001 and s.exposure_us == 1_200 for s in steps)
+
+
+def test_motion_probes_repeat_the_probe_led_at_the_longest_exposure_through_the_sequence():
+    m = plan(probe_every=4, probe_led=1).meanings()
+    probes = [s.index for s in m if s.probe]
+    # before main steps 0 and 4 (of 6), and after the last: the first, the middle, the end
+    assert probes == [0, 5, 8]
+    assert all(m[i].led == 1 and m[i].exposure_us == 16000 for i in probes)
+    assert [(s.led, s.exposure_us) for s in m if not s.probe] == [(s.led, s.exposure_us) for s in plan().meanings()]
+    assert [s.index for s in m] == list(range(9))
+
+
+def test_a_probe_led_the_plan_does_not_light_is_refused():
+    with pytest.raises(UsageError, match="probe LED"):
+        plan(probe_every=4, probe_led=9).validate()

@@ -15,6 +15,7 @@ from pathlib import Path
 
 from dome_formats.calibration import CALIBRATION_FILES
 from dome_formats.declare import Document, json_schema, markdown_table
+from dome_formats.motion import MOTION
 from dome_formats.session import DOCUMENTS, LEDGER_LINE, MANIFEST, SCHEMA_ID
 
 REPO = Path(__file__).resolve().parents[3]
@@ -43,6 +44,7 @@ def _tables() -> dict[str, str]:
                 walk(f.of)
 
     walk(MANIFEST)
+    walk(MOTION)
     for option in LEDGER_LINE.options:
         walk(option)
     out = {}

@@ -76,6 +76,10 @@ PLAN = Document("plan", "The capture plan", (
     Field("trigger_latency_us", "integer", "software-triggered rigs: each step's LED stays lit this "
                                            "much longer than its exposure (0 otherwise)", unit="us",
           required=False),
+    Field("probe_every", "integer", "a motion probe step before every this many steps and after the "
+                                    "last (absent: no probes)", required=False),
+    Field("probe_led", "integer", "the LED the motion probes light, at the longest exposure",
+          required=False),
 ))
 
 STEP = Document("step", "One controller step", (
@@ -83,6 +87,8 @@ STEP = Document("step", "One controller step", (
     Field("led", "integer", "the LED channel lit"),
     Field("exposure_index", "integer", "index into plan.exposures_us"),
     Field("exposure_us", "integer", "the trigger width asked for", unit="us"),
+    Field("probe", "boolean", "a motion probe (true), repeated through the sequence to measure the "
+                              "head's motion; not part of the HDR merge (absent: false)", required=False),
 ))
 
 CAMERA = Document("camera", "One camera as it was at capture", (

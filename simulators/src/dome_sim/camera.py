@@ -6,6 +6,11 @@ whatever LEDs the controller actually lit during that time.  The sensor model
 is linear with shot and read noise, a black level, 12-bit output and
 saturation.  Faults can be injected (dropped or corrupted frames) for the
 host's repair tests.
+
+A moving scene (the head, :mod:`dome_sim.render.face_scene`) is rendered at
+each plan step's own time: :meth:`SimCamera.set_schedule` gives the step
+times, the arm's ``TriggerInfo.steps`` says which step each trigger is, and
+the signal kept per (LED, time) is the one a trigger integrates.
 """
 
 from __future__ import annotations
@@ -37,27 +42,36 @@ class SimCamera:
         self._frame_id = 0
         self._lock = threading.Lock()
         self.exposures_seen = 0
+        self._step_times: dict[int, float] = {}
+        self._event_steps: tuple[int, ...] = ()
 
     def set_radiance(self, radiance: RadianceCache) -> None:
         """Look at another scene; signals kept for the previous one are dropped."""
         self.radiance = radiance
-        self._signals: dict[int, np.ndarray] = {}
+        self._signals: dict[tuple[int, float | None], np.ndarray] = {}
 
-    def prepare(self, channel: int) -> None:
-        """Keep the noise-free signal rate of LED ``channel`` (float32, the sensor's front end), so
-        that a frame under it costs only the noise, response, ADC (and demosaic) of :meth:`expose`."""
-        self._signals[int(channel)] = self._signal_rate(int(channel)).astype(np.float32)
+    def set_schedule(self, step_times_s: dict[int, float]) -> None:
+        """The subject's time (s) at each plan step, for a moving scene; empty for a still one."""
+        self._step_times = dict(step_times_s)
+
+    def prepare(self, channel: int, t_s: float | None = None) -> None:
+        """Keep the noise-free signal rate of LED ``channel`` at subject time ``t_s`` (float32, the
+        sensor's front end), so that a frame under it costs only the noise, response, ADC (and
+        demosaic) of :meth:`expose`."""
+        key = (int(channel), t_s)
+        self._signals[key] = self._signal_rate(*key).astype(np.float32)
 
     def signal_bytes(self) -> int:
         """Memory (bytes) that :meth:`prepare` keeps per LED."""
         s = self.spec
         return 4 * s.width * s.height * (1 if self.sensor is not None and self.sensor.bayer else 3)
 
-    def _signal_rate(self, channel: int) -> np.ndarray:
-        kept = self._signals.get(channel)
+    def _signal_rate(self, channel: int, t_s: float | None = None) -> np.ndarray:
+        kept = self._signals.get((channel, t_s))
         if kept is not None:
             return kept
-        image = self.radiance.image(self.spec, channel)
+        image = (self.radiance.image(self.spec, channel) if t_s is None
+                 else self.radiance.image(self.spec, channel, t_s))
         if self.sensor is not None:
             return self.sensor.signal_rate(image, self._vignette)
         return image * self.spec.gain
@@ -73,6 +87,7 @@ class SimCamera:
         with self._lock:
             self._frames = queue.Queue()
             self._frame_id = 0
+            self._event_steps = tuple(trigger.steps)
             self._armed = True
 
     def disarm(self) -> None:
@@ -98,7 +113,8 @@ class SimCamera:
         self.exposures_seen += 1
         if self.drop_fraction and self.rng.random() < self.drop_fraction:
             return                                  # the frame is lost on the wire
-        data = self.expose(exp.doses, (exp.end_tick - exp.start_tick) * 1e-6)
+        step = self._event_steps[fid] if fid < len(self._event_steps) else None
+        data = self.expose(exp.doses, (exp.end_tick - exp.start_tick) * 1e-6, self._step_times.get(step))
         status = FrameStatus.OK
         if self.corrupt_fraction and self.rng.random() < self.corrupt_fraction:
             data = data[: data.shape[0] // 2]       # a truncated transfer
@@ -107,15 +123,16 @@ class SimCamera:
                                device_tick=exp.start_tick + self.spec.device_tick_offset,
                                exposure_us=exp.end_tick - exp.start_tick, data=data, status=status))
 
-    def expose(self, doses, exposure_s: float | None = None) -> np.ndarray:
-        """Raw counts uint16 for the given LED doses (channel, seconds at full level).
+    def expose(self, doses, exposure_s: float | None = None, t_s: float | None = None) -> np.ndarray:
+        """Raw counts uint16 for the given LED doses (channel, seconds at full level), of the scene
+        at subject time ``t_s`` (None: a still scene).
 
         (H, W, 3) with the linear sensor or a demosaicing one, (H, W) for a raw Bayer mosaic.
         """
         s = self.spec
         signal = None
         for channel, dose_s in doses:                     # linear counts above black, per colour site
-            part = self._signal_rate(int(channel)) * dose_s
+            part = self._signal_rate(int(channel), t_s) * dose_s
             signal = part if signal is None else signal + part
         if signal is None:
             signal = np.zeros((s.height, s.width) if self.sensor is not None and self.sensor.bayer

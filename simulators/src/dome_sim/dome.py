@@ -82,30 +82,40 @@ class SimulatedDome:
         for cam in self.cameras.values():
             cam.set_radiance(cache)
 
-    def prepare_capture(self, channels: tuple[int, ...], progress=None) -> int:
-        """Render the scene under ``channels`` for every camera now and keep each as its sensor's
-        noise-free signal (when that fits :data:`MEMORY_BUDGET_BYTES`); returns the shortest
-        trigger period (us) at which the cameras keep up.
+    def prepare_capture(self, steps, period_s: float, progress=None) -> int:
+        """Render the scene under the plan's ``steps`` ((index, LED) pairs) for every camera now and
+        keep each as its sensor's noise-free signal (when that fits :data:`MEMORY_BUDGET_BYTES`);
+        returns the shortest trigger period (us) at which the cameras keep up.
 
+        A moving scene (``scene.moves``) is rendered at each step's time, ``index x period_s``
+        (the period the plan asked for, not the longer one the cameras may need), and the
+        cameras are told which time each step is; a still scene once per LED.
         LEDs are the outer loop, so each LED's shadow map and subsurface blur serve all 16
         cameras.  A real camera makes a frame in its trigger slot; a simulated one spends CPU on
         it (the sensor's noise, response and ADC, and the render too when nothing could be kept).
         All cameras share one trace-follower thread, so a slot must hold ``n_cameras`` frames;
         twice the measured cost leaves room for a loaded machine.
         """
-        channels = [int(c) for c in channels]
+        moves = bool(getattr(self._scene, "moves", False))
+        times = {int(i): int(i) * float(period_s) if moves else None for i, _ in steps}
+        if moves:
+            self._scene.step_times_s = dict(times)
+        keys = sorted({(int(led), times[int(i)]) for i, led in steps},
+                      key=lambda k: (k[0], -1.0 if k[1] is None else k[1]))
         cams = list(self.cameras.values())
-        if sum(c.signal_bytes() for c in cams) * len(channels) <= MEMORY_BUDGET_BYTES:
-            for k, ch in enumerate(channels):
+        for cam in cams:
+            cam.set_schedule({i: t for i, t in times.items() if t is not None})
+        if sum(c.signal_bytes() for c in cams) * len(keys) <= MEMORY_BUDGET_BYTES:
+            for k, key in enumerate(keys):
                 for cam in cams:
-                    cam.prepare(ch)
+                    cam.prepare(*key)
                 if progress is not None:
-                    progress(k + 1, len(channels))
-        doses = ((channels[0], 1e-3),)
-        cams[0].expose(doses, 1e-3)                  # warm; an LED not kept is rendered in each
+                    progress(k + 1, len(keys))
+        doses, t_first = ((keys[0][0], 1e-3),), keys[0][1]
+        cams[0].expose(doses, 1e-3, t_first)         # warm; an LED not kept is rendered in each
         t0 = time.perf_counter()
         for _ in range(3):
-            cams[0].expose(doses, 1e-3)
+            cams[0].expose(doses, 1e-3, t_first)
         per_frame_s = (time.perf_counter() - t0) / 3
         return int(2.0e6 * per_frame_s * len(cams))
 

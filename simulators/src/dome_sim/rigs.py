@@ -21,7 +21,9 @@ Options: ``rig`` (``paper``, the default, or ``demo``: the small analytic
 rig of :func:`dome_sim.rig.demo_rig`, chosen too whenever ``n_cameras`` is
 given), ``n_leds``, ``n_cameras``, ``size_px``, ``seed``, ``scene``
 (``face``, the default on the paper rig; ``sphere``, the default on the demo
-rig; ``fluorilon``), ``subject_seed``, ``sensor`` (``full``: the calibration
+rig; ``fluorilon``), ``subject_seed``, ``motion`` (the face's head motion as a
+multiple of its default amplitude, :data:`dome_sim.render.face_scene.MOTION_DEFAULT`;
+0 keeps the head still; default 1), ``sensor`` (``full``: the calibration
 rig's sensor model, the default on the paper rig; ``linear``), ``noise``,
 ``faults`` ({camera or "*": {drop_fraction, corrupt_fraction}}), ``workdir``,
 ``fiber_seed``, ``fiber_photons``, ``fiber_time_scale``, ``fiber_leak_at_capture``.
@@ -100,10 +102,11 @@ class SimRigHandle:
         self.scene = _scene(scene_name, {})
         self.dome.set_scene(self.scene)
 
-    def prepare_capture(self, leds, progress=None) -> int:
-        """Render the scene under ``leds`` ahead of a capture; returns the shortest trigger
-        period (us) at which the simulated cameras keep up (see :meth:`SimulatedDome.prepare_capture`)."""
-        return self.dome.prepare_capture(tuple(leds), progress)
+    def prepare_capture(self, steps, period_s: float, progress=None) -> int:
+        """Render the scene under the plan's ``steps`` ((index, LED) pairs, ``period_s`` apart) ahead
+        of a capture; returns the shortest trigger period (us) at which the simulated cameras keep
+        up (see :meth:`SimulatedDome.prepare_capture`)."""
+        return self.dome.prepare_capture(list(steps), period_s, progress)
 
     def scan(self, session_folder: Path) -> str:
         """The structured-light scan of the subject, taken on this rig: ``scan/mesh.obj`` in the
@@ -155,12 +158,13 @@ def _scene(name: str, options: dict):
     if name not in SCENES:
         raise ValueError(f"rig option scene={name!r}: choose one of {sorted(SCENES)}")
     if name == "face":
-        return FaceScene(seed=int(options.get("subject_seed", SIM_RIG["seed"])))
+        return FaceScene(seed=int(options.get("subject_seed", SIM_RIG["seed"])),
+                         motion_scale=float(options.get("motion", 1.0)))
     return SCENES[name]()
 
 
 OPTIONS = frozenset({"n_leds", "n_cameras", "size_px", "seed", "scene", "noise", "faults", "workdir", "paper",
-                     "rig", "sensor", "subject_seed",
+                     "rig", "sensor", "subject_seed", "motion",
                      "fiber_seed", "fiber_photons", "fiber_time_scale", "fiber_leak_at_capture"})
 
 

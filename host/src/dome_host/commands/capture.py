@@ -47,6 +47,10 @@ def register(nouns) -> None:
     run.add_argument("--leds", type=_ints, default=None, metavar="A,B,...",
                      help="LED channels to use (default: every LED of the rig)")
     run.add_argument("--max-repair-passes", type=int, default=2)
+    run.add_argument("--motion-probes", type=int, default=0, metavar="EVERY",
+                     help="a motion probe (the first LED again) every EVERY steps, so that processing "
+                          "measures and compensates the head's motion (12: once a second at 12 fps; "
+                          "default 0: none)")
     run.add_argument("--allow-stale-calibration", metavar="REASON", default=None,
                      help="capture on an out-of-date calibration; the reason is recorded")
     recorded = run.add_argument_group("the subject at capture (optional; kept in the session "
@@ -117,7 +121,7 @@ def capture_run(args) -> dict:
                              frame_period_us=args.frame_period_us, leds=args.leds, led_stride=stride,
                              operator=args.operator, max_repair_passes=args.max_repair_passes,
                              allow_stale_calibration=args.allow_stale_calibration,
-                             subject_at_capture=recorded)
+                             subject_at_capture=recorded, probe_every=args.motion_probes)
     return run_job(args, request)
 
 

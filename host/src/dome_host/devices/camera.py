@@ -36,6 +36,8 @@ class TriggerInfo:
     mode: TriggerMode = TriggerMode.EXTERNAL_WIDTH
     exposure_us: tuple[int, ...] = ()     # per-event exposure where the mode needs it
     deadtime_us: int = 0
+    steps: tuple[int, ...] = ()           # the plan step of each event, in order (a simulated
+                                          # camera renders each step's subject at its own time)
 
 
 @dataclass

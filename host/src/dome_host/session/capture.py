@@ -200,7 +200,8 @@ class _Pass:
         self.deadline = time.monotonic() + LEAD_TIME_US / 1e6 + duration_s + TAIL_S
         # the cameras' exposures, not the steps' LED windows (longer on software-triggered rigs)
         info = TriggerInfo(number_of_events=len(self.steps),
-                           exposure_us=tuple(m.exposure_us for m in self.meanings))
+                           exposure_us=tuple(m.exposure_us for m in self.meanings),
+                           steps=tuple(m.index for m in self.meanings))
         for name, cam in self.cameras.items():
             cam.arm(info)
             self.readers[name] = _FrameReader(name, cam, len(self.steps), self.deadline, self.inbox)

@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import contextlib
 import copy
+import dataclasses
 import os
 import threading
 import time
@@ -55,6 +56,9 @@ class CaptureRequest:
     resume: str | None = None          # a session folder to resume instead of a new session
     max_repair_passes: int = 2
     subject_at_capture: SubjectAtCapture | None = None    # condition, age, gender, skin type
+    # a motion probe (the first LED, longest exposure) every this many steps (12: 1 s at 12 fps),
+    # so that processing can measure the head's motion (dome_host.session.plan); 0: none
+    probe_every: int = 0
 
 
 def initial_state() -> dict:
@@ -175,7 +179,7 @@ class CaptureJob:
             manifest, only, torn = prepare_session(Path(req.resume))
             check_rig(manifest, handle)
             plan = plan_from_manifest(manifest)
-            self._prepare(handle, plan.leds, plan.frame_period_us)
+            self._prepare(handle, plan)
             found = prepare_controller(handle.link)
             self._controller_notes(found)
             writer = SessionWriter.reopen(Path(req.resume))
@@ -190,15 +194,16 @@ class CaptureJob:
             self.add_fault(f"capturing on an out-of-date calibration, as overridden: "
                            f"{calibration['override']['reason']}", "run the daily calibration soon")
         leds = tuple(req.leds or led_channels(handle))[::max(1, int(req.led_stride))]
-        period_us = self._prepare(handle, leds, req.frame_period_us)
-        found = prepare_controller(handle.link)
-        self._controller_notes(found)
-        self._period_s = period_us / 1e6
         plan = CapturePlan(leds=leds, exposures_us=tuple(req.exposures_us),
                            trigger_lines=dict(handle.trigger_lines), order=req.order,
-                           settle_us=req.settle_us, frame_period_us=period_us,
-                           trigger_latency_us=getattr(handle, "trigger_latency_us", 0))
+                           settle_us=req.settle_us, frame_period_us=req.frame_period_us,
+                           trigger_latency_us=getattr(handle, "trigger_latency_us", 0),
+                           probe_every=int(req.probe_every), probe_led=leds[0] if req.probe_every else None)
         plan.validate()
+        plan = dataclasses.replace(plan, frame_period_us=self._prepare(handle, plan))
+        found = prepare_controller(handle.link)
+        self._controller_notes(found)
+        self._period_s = plan.frame_period_us / 1e6
         validate_plan(plan.controller_steps())     # the firmware's limits, before the folder exists
         infos = {name: cam.info for name, cam in handle.cameras.items()}
         manifest = session_manifest(plan, infos, handle.identity, calibration, operator=req.operator,
@@ -217,16 +222,19 @@ class CaptureJob:
         self.catalog.add_session(manifest, writer.path)
         return writer, plan, None, manifest
 
-    def _prepare(self, handle, leds: tuple[int, ...], period_us: int) -> int:
-        """Let a rig that renders its frames (the simulated one) do so ahead; the trigger period,
-        lengthened if its cameras cannot make frames that fast."""
+    def _prepare(self, handle, plan: CapturePlan) -> int:
+        """Let a rig that renders its frames (the simulated one) do so ahead, each step at its time in
+        the plan as asked (``plan.frame_period_us``); the trigger period, lengthened if its cameras
+        cannot make frames that fast."""
         prepare = getattr(handle, "prepare_capture", None)
+        period_us = plan.frame_period_us
         if prepare is None:
             return period_us
-        slowest_us = int(prepare(leds))
+        meanings = plan.meanings()
+        slowest_us = int(prepare([(m.index, m.led) for m in meanings], period_us * 1e-6))
         if slowest_us <= period_us:
             return period_us
-        n_steps = len(leds) * len(self.request.exposures_us)
+        n_steps = len(meanings)
         longest_us = DEFAULT_LIMITS.max_plan_us // max(n_steps, 1) - 1_000     # the firmware's sequence cap
         chosen = max(period_us, min(slowest_us, longest_us))
         self.add_fault(f"the rig's cameras make at most one frame every {slowest_us / 1e3:.0f} ms; "

@@ -19,7 +19,8 @@ def session_manifest(plan: CapturePlan, cameras: dict, identity, calibration: di
         "operator": operator,
         "plan": plan.to_json(),
         "steps": [{"index": m.index, "led": m.led, "exposure_index": m.exposure_index,
-                   "exposure_us": m.exposure_us} for m in plan.meanings()],
+                   "exposure_us": m.exposure_us, **({"probe": True} if m.probe else {})}
+                  for m in plan.meanings()],
         "cameras": {name: {"serial": info.serial, "width": info.width, "height": info.height,
                            "channels": info.channels, "bit_depth": info.bit_depth,
                            "black_level": info.black_level, "saturation": info.saturation}

@@ -7,6 +7,14 @@ sequence with two different exposure settings"):
   the paper does;
 * ``interleaved``: short then long for each LED back to back, which halves the
   subject motion between the two exposures that are merged into one HDR pixel.
+
+Motion probes: a seated head moves by tenths of a millimetre over the
+sequence (docs/simulators.md, "Head motion").  ``probe_every`` > 0 puts a
+probe step, ``probe_led`` at the longest exposure, before every
+``probe_every``-th step and one after the last, so that processing can
+register frames under the same LED across the sequence and measure the
+motion (:mod:`skin_model.pipeline.head_motion`).  Probe steps are marked
+``probe`` in the manifest and take no part in the HDR merge.
 """
 
 from __future__ import annotations
@@ -28,6 +36,7 @@ class StepMeaning:
     led: int
     exposure_index: int
     exposure_us: int
+    probe: bool = False
 
 
 @dataclass(frozen=True)
@@ -45,6 +54,10 @@ class CapturePlan:
     # Software-triggered cameras start late by up to this much: each step's LED
     # stays lit for its exposure plus this budget (0 for line-triggered rigs).
     trigger_latency_us: int = 0
+    # a motion probe (``probe_led`` at the longest exposure) before every probe_every-th step
+    # and after the last; 0: none
+    probe_every: int = 0
+    probe_led: int | None = None
 
     def validate(self) -> None:
         if not self.leds:
@@ -64,6 +77,11 @@ class CapturePlan:
             raise UsageError(f"unknown HDR order {self.order!r}; use two_pass or interleaved")
         if self.trigger_latency_us < 0:
             raise UsageError("the trigger latency budget cannot be negative")
+        if self.probe_every < 0:
+            raise UsageError("probe_every cannot be negative (0: no motion probes)")
+        if self.probe_every and self.probe_led not in self.leds:
+            raise UsageError(f"the motion probe LED {self.probe_led} is not one of the plan's LEDs",
+                             hint="probe with an LED the plan lights (the first, by default)")
         longest = max(self.exposures_us) + self.settle_us + self.trigger_latency_us
         if longest >= self.frame_period_us:
             budget = f" + trigger latency budget {self.trigger_latency_us}" if self.trigger_latency_us else ""
@@ -84,7 +102,15 @@ class CapturePlan:
             pairs = [(led, e) for e in range(len(self.exposures_us)) for led in self.leds]
         else:
             pairs = [(led, e) for led in self.leds for e in range(len(self.exposures_us))]
-        return [StepMeaning(i, led, e, self.exposures_us[e]) for i, (led, e) in enumerate(pairs)]
+        if self.probe_every:
+            longest = max(range(len(self.exposures_us)), key=lambda e: self.exposures_us[e])
+            probe = (self.probe_led, longest, True)
+            steps = [(led, e, False) for led, e in pairs]
+            pairs = [x for k, step in enumerate(steps)
+                     for x in ((probe, step) if k % self.probe_every == 0 else (step,))] + [probe]
+        else:
+            pairs = [(led, e, False) for led, e in pairs]
+        return [StepMeaning(i, led, e, self.exposures_us[e], probe) for i, (led, e, probe) in enumerate(pairs)]
 
     def controller_steps(self, meanings: list[StepMeaning] | None = None) -> list[PlanStep]:
         meanings = self.meanings() if meanings is None else meanings
@@ -98,4 +124,5 @@ class CapturePlan:
         return {"leds": list(self.leds), "exposures_us": list(self.exposures_us),
                 "trigger_lines": dict(self.trigger_lines), "order": self.order,
                 "settle_us": self.settle_us, "frame_period_us": self.frame_period_us,
-                "level": self.level, "trigger_latency_us": self.trigger_latency_us}
+                "level": self.level, "trigger_latency_us": self.trigger_latency_us,
+                **({"probe_every": self.probe_every, "probe_led": self.probe_led} if self.probe_every else {})}

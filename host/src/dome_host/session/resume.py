@@ -37,7 +37,8 @@ def plan_from_manifest(manifest: dict) -> CapturePlan:
     return CapturePlan(leds=tuple(p["leds"]), exposures_us=tuple(p["exposures_us"]),
                        trigger_lines=dict(p["trigger_lines"]), order=p["order"],
                        settle_us=p["settle_us"], frame_period_us=p["frame_period_us"],
-                       level=p["level"], trigger_latency_us=p.get("trigger_latency_us", 0))
+                       level=p["level"], trigger_latency_us=p.get("trigger_latency_us", 0),
+                       probe_every=p.get("probe_every", 0), probe_led=p.get("probe_led"))
 
 
 def stored_frames(session: Path) -> set:

@@ -68,18 +68,24 @@ class Session:
         """Raw frames (E, H, W, C) of one LED at every exposure, and exposures (E,) in s.
 
         Frames the ledger does not mark stored are left out; an LED with no
-        stored frame at all raises :class:`SessionDataError`.
+        stored frame at all raises :class:`SessionDataError`.  Motion probes
+        (steps marked ``probe``) are not part of a bracket.
         """
+        frames, exposures_s, _ = self.bracket(camera, led)
+        return frames, exposures_s
+
+    def bracket(self, camera: str, led: int) -> tuple[np.ndarray, np.ndarray, list[int]]:
+        """:meth:`exposure_stack` and the plan step (E,) of each frame."""
         have = self.stored()
         arr = self.frames(camera)
-        sel = [s for s in self.steps if s["led"] == led and (camera, s["index"]) in have]
+        sel = [s for s in self.steps if s["led"] == led and (camera, s["index"]) in have and not s.get("probe")]
         if not sel:
             raise SessionDataError(f"camera {camera} has no stored frame of LED {led}")
         sel.sort(key=lambda s: s["exposure_us"])
         frames = np.stack([arr[s["index"]] for s in sel])
         measured = self.measured_exposures_us()
         return frames, np.array([measured.get((camera, s["index"]), s["exposure_us"]) * 1e-6
-                                 for s in sel])
+                                 for s in sel]), [int(s["index"]) for s in sel]
 
     def measured_exposures_us(self) -> dict[tuple[str, int], float]:
         """The exposure each stored frame really got: its trigger's width by the controller's clock.

@@ -18,15 +18,42 @@ from skin_model.hdr import merge_hdr
 from skin_model.io.calibration import LightCalibration
 from skin_model.io.session import Session
 from skin_model.pipeline.chunks import LumitexelStore
+from skin_model.pipeline.head_motion import HeadMotion
 
 # A camera sample is kept only if the camera sees the vertex at less than this
 # angle from its normal; beyond 80 degrees Eq. 14 gives it zero weight anyway.
 MAX_VIEW_DEG = 85.0
 
 
+def _moving_bracket(to_radiance, frames, exposures_s, steps, motion: HeadMotion, cam: PinholeCamera,
+                    gain, lights: LightCalibration, led: int, pts: np.ndarray, nrm: np.ndarray):
+    """BRDF samples (K, 3) float32, cos(theta_i) (K,) and the bracket's unusable fraction, each
+    exposure at its own pose (Eq. 8 per frame, combined with the merge's time weights)."""
+    num = np.zeros((len(pts), 3))
+    den = np.zeros((len(pts), 1))
+    cos_sum = np.zeros(len(pts))
+    nan_all = None
+    for e, step in enumerate(steps):
+        image = to_radiance(frames[e:e + 1], exposures_s[e:e + 1])
+        nan_all = np.isnan(image[..., 0]) if nan_all is None else nan_all & np.isnan(image[..., 0])
+        p_e, n_e = motion.apply(step, pts, nrm)
+        E, _, cos_i = lights.irradiance(led, p_e, n_e)
+        with np.errstate(divide="ignore", invalid="ignore"):
+            f_e = bilinear_sample(image, cam.project(p_e)[0]) / gain / E            # Weyrich 2006, Eq. 8
+        ok = np.all(np.isfinite(f_e), axis=1) & (cos_i > 0)
+        t_e = float(exposures_s[e])
+        num[ok] += t_e * f_e[ok]
+        den[ok] += t_e
+        cos_sum += t_e * cos_i
+    with np.errstate(divide="ignore", invalid="ignore"):
+        f = (num / den).astype(np.float32)
+    return f, cos_sum / float(np.sum(exposures_s)), float(np.mean(nan_all))
+
+
 def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                    lights: LightCalibration, mesh: Mesh, normals: np.ndarray, leds: list,
-                   cam_names: list, unusable: dict, progress=None, radiance=None):
+                   cam_names: list, unusable: dict, progress=None, radiance=None,
+                   motion: HeadMotion | None = None):
     """Yield ``(camera index, offsets (V + 1,), led (S,), fr (S, 3) float32)`` for every camera, one at a time.
 
     Each (camera, LED) HDR image is merged once and sampled only at the
@@ -51,18 +78,22 @@ def _camera_blocks(session: Session, cameras: dict[str, PinholeCamera], levels: 
         pts, nrm = verts[seen], normals[seen]
         uv, _ = cam.project(pts)
         black, sat = levels[c]
+
+        def to_radiance(fr, t_s, c=c, black=black, sat=sat):   # raw counts to linear radiance, when calibrated
+            return merge_hdr(fr, t_s, black, sat) if radiance is None else radiance.radiance(c, fr, t_s)
+
         parts_v, parts_l, parts_fr = [], [], []
         for li, l in enumerate(leds):
-            frames, exposures_s = session.exposure_stack(c, l)
-            # raw counts to linear radiance (skin_model.radiometry) before Eq. 8, when calibrated
-            hdr = (merge_hdr(frames, exposures_s, black, sat) if radiance is None
-                   else radiance.radiance(c, frames, exposures_s))
-            unusable[(c, l)] = float(np.mean(np.isnan(hdr[..., 0])))
             k = np.nonzero(lit[l][seen])[0]                          # seen by the camera and lit
-            L_cam = bilinear_sample(hdr, uv[k]) / gain
-            E, _, cos_i = lights.irradiance(l, pts[k], nrm[k])
-            with np.errstate(divide="ignore", invalid="ignore"):
-                f = (L_cam / E).astype(np.float32)                    # Weyrich 2006, Eq. 8
+            if motion is None:
+                hdr = to_radiance(*session.exposure_stack(c, l))
+                unusable[(c, l)] = float(np.mean(np.isnan(hdr[..., 0])))
+                E, _, cos_i = lights.irradiance(l, pts[k], nrm[k])
+                with np.errstate(divide="ignore", invalid="ignore"):
+                    f = (bilinear_sample(hdr, uv[k]) / gain / E).astype(np.float32)   # Weyrich 2006, Eq. 8
+            else:
+                f, cos_i, unusable[(c, l)] = _moving_bracket(to_radiance, *session.bracket(c, l), motion,
+                                                             cam, gain, lights, l, pts[k], nrm[k])
             use = (cos_i > 0) & np.all(np.isfinite(f), axis=1)
             parts_v.append(seen[k[use]])
             parts_l.append(np.full(int(use.sum()), li, np.int64))
@@ -87,7 +118,8 @@ def _selection(session: Session, cameras: dict, lights: LightCalibration):
 
 def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                      lights: LightCalibration, mesh: Mesh, store_path, normals: np.ndarray | None = None,
-                     chunk_vertices: int = 4096, progress=None, radiance=None):
+                     chunk_vertices: int = 4096, progress=None, radiance=None,
+                     motion: HeadMotion | None = None):
     """Gather every vertex's BRDF samples into a new ragged chunked store, one camera at a time.
 
     Each camera's samples are staged in the store as soon as they are
@@ -97,7 +129,8 @@ def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
 
     ``radiance`` (a :class:`skin_model.radiometry.RadianceModel`, whose ``lights``
     must be the ones passed) turns raw brackets into radiance; ``None`` merges
-    them as from a linear sensor.
+    them as from a linear sensor.  ``motion`` (the head's measured motion) puts the
+    scan where the head was at each frame; ``None``: the head stood still.
 
     Returns
     -------
@@ -111,7 +144,7 @@ def write_lumitexels(session: Session, cameras: dict[str, PinholeCamera], levels
                                   chunk_vertices=chunk_vertices)
     unusable: dict = {}
     for ci, offsets, led_idx, fr_c in _camera_blocks(session, cameras, levels, lights, mesh, normals, leds,
-                                                     cam_names, unusable, progress, radiance):
+                                                     cam_names, unusable, progress, radiance, motion):
         store.write_camera_ragged(ci, offsets, led_idx, fr_c)
     store.finish_cameras()
     store.set_hdr_unusable(unusable)

@@ -58,7 +58,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                     chunk_vertices: int = 4096, target_vertices: int | None = None, map_size: int = 2048,
                     regions: np.ndarray | None = None, region_names: dict | None = None,
                     max_uniform_lumitexels: int = 16384, refine: bool = True, write_maps: bool = True,
-                    specular_normals: str = "diffuse", stage_settings: dict | None = None) -> dict:
+                    specular_normals: str = "diffuse", stage_settings: dict | None = None,
+                    motion: str = "compensate") -> dict:
     """Run every stage on one session; returns the summary it also writes.
 
     Parameters
@@ -90,6 +91,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
         Overrides of :data:`skin_model.pipeline.stages.DEFAULTS` for every chunk (a preset's
         ``brdf_grid``, ``albedo_refine_iterations``, ``blinn_phong``:
         :func:`skin_model.pipeline.presets.stage_settings`).
+    motion : {"compensate", "ignore"}, default "compensate"
+        The head's measured motion (:func:`skin_model.pipeline.lumitexel_stage.motion_stage`).
     """
     t_start = time.perf_counter()
     session, calib_folder, scan = open_session(session_path)
@@ -103,7 +106,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     V = len(mesh.vertices)
     labels, names = _labels(regions, region_names, V)
     store, timings["lumitexels_s"], warnings = lumitexel_stage(session, calib_folder, mesh, partial,
-                                                               chunk_vertices, progress)            # 2
+                                                               chunk_vertices, progress, motion)    # 2
     r, settings = chunk_stage(store, max_uniform_lumitexels, scheduler, progress, stage_settings,
                               first_pass_lobes=specular_normals == "mesh")                     # 3
     for key in ("albedo_s", "brdf_s", "normals_s", "read_s"):

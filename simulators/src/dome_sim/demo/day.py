@@ -49,6 +49,8 @@ class DemoSettings:
     scene: str = "face"
     sensor: str = "full"
     map_size: int = 512
+    probe_every: int = 12            # a motion probe once a second at 12 fps (dome_host.session.plan)
+    motion: float = 1.0              # the head's motion, x its default amplitude (0: still)
 
 
 @dataclass
@@ -88,7 +90,7 @@ def _capture(handle, store: Path, settings: DemoSettings) -> dict:
             print(f"      {s['frames_done']}/{s['frames_total']} frames", flush=True)
 
     job = CaptureJob(store, CaptureRequest(subject=SUBJECT_ID, exposures_us=tuple(settings.exposures_us),
-                                           operator="demo"), on_update=bar)
+                                           operator="demo", probe_every=settings.probe_every), on_update=bar)
     summary = job.run(handle)
     for fault in job.state["faults"]:
         print(f"      note: {fault['text']}", flush=True)
@@ -107,6 +109,7 @@ def run_day(out: Path, settings: DemoSettings | None = None, camera_faults: dict
     store = out / "store"
     prog = Progress(total=7)
     options = {**rig_options(settings), "scene": settings.scene, "sensor": settings.sensor,
+               **({"motion": settings.motion} if settings.scene == "face" else {}),
                "workdir": str(out / "rig"), "faults": camera_faults}
     firmware_binary()           # the simulated dome's controller: say at once if it is not built
     prog.stage("daily calibration (dome calibrate daily): caps and diffusers, ChArUco board, colour chart, "

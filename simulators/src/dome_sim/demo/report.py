@@ -20,6 +20,7 @@ from skin_model.hdr import merge_hdr
 from skin_model.io.session import Session
 from dome_sim.demo.png import data_uri, tonemap
 from dome_sim.demo.fig7 import fig7_html
+from dome_sim.demo.motion_report import motion_html
 from dome_sim.demo.truth_compare import MIN_VERTICES, TOLERANCES as REGION_TOLERANCES, region_table
 
 TOLERANCES = {"albedo": 0.05, "rho_s": 0.05, "m": 0.10}
@@ -224,6 +225,7 @@ td:first-child{{text-align:left}} .ok{{color:#070}} .bad{{color:#b00;font-weight
 {len(session.steps)} controller steps. {summary['usable_vertices']} of {summary['vertices']} vertices usable,
 median {summary['samples_per_vertex_median']:.0f} BRDF samples per lumitexel.</p>
 {table}
+{motion_html(session_path, derivatives)}
 {fig7}
 <h2>Images</h2>{figs}
 <h2>Maps</h2>{maps}

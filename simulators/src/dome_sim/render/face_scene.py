@@ -19,6 +19,16 @@ would not fit the memory budget (the full 1300 x 1030 at 150 LEDs), each
 frame is rendered when its trigger falls, and the rig asks for a trigger
 period long enough for that.
 
+The head moves (:class:`dome_sim.subjects.HeadMotion`, the ``motion`` effect):
+a seated subject against a head rest sways and breathes by a few tenths of a
+millimetre over a sequence (docs/simulators.md, "Head motion").  Each plan
+step is rendered at its own time in the plan (step index x the frame period
+asked for, whatever trigger period the simulated cameras need), so the
+short and long exposures of one LED, and the motion probes, see the head in
+different poses.  ``motion_scale`` scales the default amplitude
+(:data:`MOTION_DEFAULT`); 0 keeps the head still.  The scan is of the head
+at t = 0, where the motion is the identity.
+
 The scanner's mesh (with its planted defects, :mod:`dome_sim.subjects.scanner`)
 is what processing gets of the shape; the clean mesh and every per-vertex
 and per-texel truth are written beside the session by :meth:`write_truth_files`.
@@ -33,9 +43,12 @@ import numpy as np
 from dome_sim.leds import LedModel
 from dome_sim.render.mesh_renderer import MeshRenderer
 from dome_sim.rig import CameraSpec, Rig
-from dome_sim.subjects import FaceSubject, make_face
+from dome_sim.subjects import FaceSubject, HeadMotion, make_face
 
-CAPTURE_EFFECTS = ("specular", "micro_normals", "shadows", "subsurface", "beam_spread")
+CAPTURE_EFFECTS = ("specular", "micro_normals", "shadows", "subsurface", "beam_spread", "motion")
+# HeadMotion at motion_scale 1: about 0.25 mm RMS and 0.6 mm peak over the face in 25 s
+# (docs/simulators.md, "Head motion", says where these figures come from)
+MOTION_DEFAULT = {"rotation_amplitude_deg": 0.08, "translation_amplitude_mm": 0.12}
 
 
 @dataclass
@@ -46,11 +59,23 @@ class FaceScene:
     texture_px: int = 512
     grid: tuple[int, int] = (126, 161)
     effects: tuple[str, ...] = CAPTURE_EFFECTS
+    motion_scale: float = 1.0
     kind = "face"
     face: FaceSubject = field(init=False, repr=False)
 
     def __post_init__(self) -> None:
+        if not self.motion_scale >= 0.0:
+            raise ValueError(f"motion_scale must be 0 (a still head) or more, not {self.motion_scale}")
         self.face = make_face(self.seed, texture_px=self.texture_px, grid=tuple(self.grid))
+        if self.motion_scale > 0.0 and "motion" in self.effects:
+            self.face.mesh.motion = HeadMotion(seed=self.seed, **{k: v * self.motion_scale
+                                                                  for k, v in MOTION_DEFAULT.items()})
+        self.step_times_s: dict[int, float] = {}
+
+    @property
+    def moves(self) -> bool:
+        """Whether the head moves during a capture (each step is then rendered at its own time)."""
+        return self.face.mesh.motion is not None
 
     def radiance_cache(self, rig: Rig) -> "MeshRadianceCache":
         """The cameras' source of radiance images: this head under ``rig``'s LEDs and beams."""
@@ -59,7 +84,13 @@ class FaceScene:
 
     def truth(self) -> dict:
         """The head's description for ``truth/ground_truth.json``; arrays are in ``truth/face/``."""
-        return {**self.face.truth_json(), "render_effects": list(self.effects), "truth_folder": "face"}
+        out = {**self.face.truth_json(), "render_effects": list(self.effects), "truth_folder": "face"}
+        motion = self.face.mesh.motion
+        if motion is not None:
+            steps = sorted(self.step_times_s)
+            out["motion"] = {**out["motion"], "scale": self.motion_scale, "steps": steps,
+                             **motion.truth_json(np.array([self.step_times_s[s] for s in steps]))}
+        return out
 
     def write_truth_files(self, folder) -> None:
         """Mesh, per-vertex and per-texel truth (``FaceSubject.save_truth``) under ``folder/face``."""
@@ -81,5 +112,5 @@ class MeshRadianceCache:
         self.renderer, self.rig = renderer, rig
         self._index = {c.name: i for i, c in enumerate(rig.cameras)}
 
-    def image(self, cam: CameraSpec, channel: int) -> np.ndarray:
-        return self.renderer.render(self._index[cam.name], int(channel))
+    def image(self, cam: CameraSpec, channel: int, t_s: float | None = None) -> np.ndarray:
+        return self.renderer.render(self._index[cam.name], int(channel), t_s)
