@@ -20,9 +20,9 @@ PROBE_POSE = Document("probe_pose", "The head's pose at one motion probe", (
     Field("rotvec_rad", "array", "rotation vector of R (axis times angle)", unit="rad", of="number"),
     Field("t_mm", "array", "translation", unit="mm", of="number"),
     Field("displacement_mm", "number", "the largest displacement of a scan vertex at this pose", unit="mm"),
-    Field("residual_px", "number", "RMS residual of the tiles' image shifts after the rigid fit", unit="px",
-          nullable=True),
-    Field("tiles", "integer", "image tiles (all cameras) the pose was fitted to"),
+    Field("residual", "number", "RMS brightness residual after the rigid fit, as a fraction of the "
+                                "reference probe's median", nullable=True),
+    Field("points", "integer", "scan vertices (summed over cameras) the pose was fitted to"),
 ))
 
 MOTION = Document("motion", f"{MOTION_FILE}: the head's measured motion (a processing run's)", (

@@ -7,19 +7,16 @@ one LED again and again through the sequence; frames under the same LED
 differ only by the motion (and noise), so registering each probe frame
 against the first gives the motion:
 
-1. each camera's probe frames are cut into tiles over the face (the scan
-   projected into the camera says where it is), and each tile's image shift
-   against the first probe is found by phase correlation (OpenCV
-   ``phaseCorrelate``, Hanning window) [Kuglin and Hines 1975], then refined
-   by Gauss-Newton steps on the windowed tile (Lucas and Kanade 1981), which
-   removes the phase-correlation peak's sub-pixel bias (0.1-0.2 px on
-   32 px tiles of a smooth texture, against 0.01-0.04 px after refining);
-2. each tile's shift is the image of the small rigid motion of the surface
-   under it (the mean of the scan's vertices in the tile, ``X``):
-   ``d = J(X) (omega x (X - c) + tau)``, ``J`` the projection's Jacobian,
-   ``c`` the scan's centroid; all tiles of all cameras give one weighted
-   linear least-squares problem in ``(omega, tau)`` per probe, with one
-   pass that drops tiles whose residual exceeds three times the median;
+1. each camera's reference probe is sampled where the scan's visible
+   vertices project (the first probe is the scan's pose), with its gradient;
+2. a small rigid motion ``(omega, tau)`` about the scan's centroid ``c``
+   moves a vertex ``X`` in the image by ``d = J(X) (omega x (X - c) + tau)``
+   (``J`` the projection's Jacobian); brightness constancy,
+   ``I_probe(uv + d) = I_ref(uv)``, over every vertex of every camera is one
+   least-squares problem in the six unknowns, solved by Gauss-Newton steps
+   coarse to fine (Lucas and Kanade 1981, with the rigid model as the flow:
+   direct registration, not per-patch shifts, which at 1 mm/px and 16-32 px
+   patches were 0.1-0.2 px noisy and gave poses wrong by half the motion);
 3. the pose of any frame is the probes' poses interpolated linearly at the
    frame's time (the controller's trigger ticks in the ledger).
 
@@ -30,8 +27,6 @@ into every frame with its pose before the lumitexels are assembled.
 
 References
 ----------
-.. [Kuglin and Hines 1975] C. D. Kuglin, D. C. Hines, "The phase correlation
-   image alignment method", Proc. IEEE Int. Conf. on Cybernetics and Society, 1975.
 .. [Lucas and Kanade 1981] B. D. Lucas, T. Kanade, "An iterative image registration
    technique with an application to stereo vision", IJCAI 1981.
 """
@@ -43,16 +38,16 @@ from dataclasses import dataclass, field
 import cv2
 import numpy as np
 
-from skin_model.geometry.camera import PinholeCamera
+from skin_model.geometry.camera import PinholeCamera, bilinear_sample
 from skin_model.geometry.mesh import Mesh
 from skin_model.geometry.visibility import visible_from
 from skin_model.io.session import Session
 
-# Tiles are a quarter of the face's extent in the image: big enough for a clear correlation
-# peak at the demo's 1 mm/px, small enough that 16 cameras give several hundred of them.
-TILES_ACROSS = 4
-MIN_RESPONSE = 0.15          # a phase-correlation peak below this is noise, not a match
-MIN_VERTICES = 8             # a tile needs this many visible scan vertices for its 3-D point
+# Coarse to fine: Gaussian blurs (registration px) under which the Gauss-Newton steps run; the
+# coarsest lets a shift of several pixels (the refusal threshold at full frame size) converge.
+LEVELS_SIGMA_PX = (4.0, 2.0, 1.0, 0.0)
+ITERATIONS = 3
+MIN_POINTS = 200             # fewer usable points over all cameras: no pose
 # Refused above this peak displacement over the face (mm): docs/processing.md, "Head motion",
 # gives the reasons (the trade table, the probes' 1 s spacing, visibility kept at the scan's pose).
 REFUSE_MM = 2.0
@@ -74,8 +69,8 @@ class HeadMotion:
     rotvec_rad, t_mm : ndarray of shape (P, 3)
     centre_mm : ndarray of shape (3,)
     displacement_mm : ndarray of shape (P,), the largest displacement of a scan vertex at each probe
-    residual_px : ndarray of shape (P,), RMS residual of the tiles' shifts after the fit
-    n_tiles : ndarray of shape (P,), tiles used
+    residual : ndarray of shape (P,), RMS brightness residual after the fit (fraction of the median)
+    n_points : ndarray of shape (P,), vertex samples (all cameras) the fit used
     step_times_s : dict of step index to its time (s)
     """
 
@@ -85,8 +80,8 @@ class HeadMotion:
     t_mm: np.ndarray
     centre_mm: np.ndarray
     displacement_mm: np.ndarray
-    residual_px: np.ndarray
-    n_tiles: np.ndarray
+    residual: np.ndarray
+    n_points: np.ndarray
     step_times_s: dict = field(default_factory=dict)
 
     @property
@@ -110,9 +105,10 @@ class HeadMotion:
                 "refuse_above_mm": REFUSE_MM, "centre_mm": self.centre_mm.tolist(),
                 "model": "world = R(rotvec) (p - centre_mm) + centre_mm + t_mm; the scan is at probe 0",
                 "probes": [{"step": int(s), "time_s": float(t), "rotvec_rad": r.tolist(), "t_mm": tt.tolist(),
-                            "displacement_mm": float(d), "residual_px": float(e), "tiles": int(n)}
+                            "displacement_mm": float(d), "residual": None if np.isnan(e) else float(e),
+                            "points": int(n)}
                            for s, t, r, tt, d, e, n in zip(self.steps, self.times_s, self.rotvec_rad, self.t_mm,
-                                                           self.displacement_mm, self.residual_px, self.n_tiles)]}
+                                                           self.displacement_mm, self.residual, self.n_points)]}
 
 
 def step_times(session: Session) -> dict[int, float]:
@@ -144,20 +140,6 @@ def _grey(frame: np.ndarray, black: float) -> tuple[np.ndarray, int]:
     return f[:h, :w].reshape(h // 2, 2, w // 2, 2).sum(axis=(1, 3)), 2
 
 
-def _tiles(uv: np.ndarray, shape: tuple[int, int]) -> list[tuple[int, int, int, np.ndarray]]:
-    """Square tiles (row0, col0, size, vertex indices inside) over the projected face ``uv`` (N, 2)."""
-    lo, hi = np.percentile(uv, 2, axis=0), np.percentile(uv, 98, axis=0)
-    size = int(max(16, 2 * round(min(hi - lo) / TILES_ACROSS / 2)))
-    out = []
-    for r0 in range(int(max(lo[1], 0)), int(min(hi[1], shape[0] - size)) + 1, size // 2):
-        for c0 in range(int(max(lo[0], 0)), int(min(hi[0], shape[1] - size)) + 1, size // 2):
-            inside = np.nonzero((uv[:, 0] >= c0) & (uv[:, 0] < c0 + size) &
-                                (uv[:, 1] >= r0) & (uv[:, 1] < r0 + size))[0]
-            if len(inside) >= MIN_VERTICES:
-                out.append((r0, c0, size, inside))
-    return out
-
-
 def _jacobian(cam: PinholeCamera, X: np.ndarray) -> np.ndarray:
     """d(u, v)/dX (N, 2, 3) of the camera's projection at ``X`` (N, 3), by central differences."""
     eps = 0.05
@@ -167,38 +149,6 @@ def _jacobian(cam: PinholeCamera, X: np.ndarray) -> np.ndarray:
         dx[k] = eps
         J[:, :, k] = (cam.project(X + dx)[0] - cam.project(X - dx)[0]) / (2 * eps)
     return J
-
-
-@dataclass
-class _CameraTiles:
-    """One camera's tiles: reference crops, their 3-D points and the model's rows (2 per tile, 6 unknowns)."""
-
-    crops: list
-    boxes: list
-    rows: np.ndarray          # (T, 2, 6)
-    scale: int
-    black: float
-
-
-def _camera_tiles(session: Session, name: str, cam: PinholeCamera, black: float, mesh: Mesh,
-                  normals: np.ndarray, centre: np.ndarray, ref_step: int) -> _CameraTiles | None:
-    seen = np.nonzero(visible_from(mesh, normals, cam.center_mm, min_cos=0.3))[0]
-    if len(seen) < MIN_VERTICES:
-        return None
-    ref, scale = _grey(session.frames(name)[ref_step], black)
-    pts = mesh.vertices[seen]
-    uv = (cam.project(pts)[0] - (scale - 1) / 2) / scale
-    crops, boxes, X = [], [], []
-    for r0, c0, size, inside in _tiles(uv, ref.shape):
-        crop = ref[r0:r0 + size, c0:c0 + size]
-        if np.median(crop) <= 0.0:
-            continue
-        crops.append(np.ascontiguousarray(crop))
-        boxes.append((r0, c0, size))
-        X.append(pts[inside].mean(axis=0))
-    if not crops:
-        return None
-    return _CameraTiles(crops, boxes, motion_rows(cam, np.array(X), centre) / scale, scale, black)
 
 
 def motion_rows(cam: PinholeCamera, X: np.ndarray, centre: np.ndarray) -> np.ndarray:
@@ -212,52 +162,68 @@ def motion_rows(cam: PinholeCamera, X: np.ndarray, centre: np.ndarray) -> np.nda
     return np.einsum("tij,tjk->tik", _jacobian(cam, X), motion)
 
 
-def register_tile(ref: np.ndarray, image: np.ndarray, r0: int, c0: int, refine: int = 3):
-    """Shift (dx, dy) (registration px) of ``image``'s content against ``ref`` (the tile at row
-    ``r0``, column ``c0`` of the reference image), and the phase-correlation peak's response.
+def _blur(image: np.ndarray, sigma: float) -> np.ndarray:
+    return image if sigma <= 0 else cv2.GaussianBlur(image, (0, 0), sigma)
 
-    ``image(x) = ref(x - d)``: phase correlation gives ``d`` to a fraction of a pixel; each of
-    ``refine`` Gauss-Newton steps resamples the tile at ``x + d`` (bilinear) and solves
-    ``grad(ref) . e = image(x + d) - ref`` in the window's weights (Lucas and Kanade 1981).
+
+@dataclass
+class _View:
+    """One camera's part of the fit: the scan's visible vertices where the reference probe sees them
+    (registration px), the motion model's rows, and the reference's values and gradients per level."""
+
+    uv: np.ndarray            # (N, 2)
+    rows: np.ndarray          # (N, 2, 6)
+    ref: list                 # per level: (values (N,), gradients (N, 2))
+    scale: int
+    black: float
+    norm: float               # the reference's median value: every camera weighs the same
+
+
+def _view(session: Session, name: str, cam: PinholeCamera, black: float, mesh: Mesh, normals: np.ndarray,
+          centre: np.ndarray, ref_step: int) -> _View | None:
+    seen = np.nonzero(visible_from(mesh, normals, cam.center_mm, min_cos=0.3))[0]
+    img, scale = _grey(session.frames(name)[ref_step], black)
+    uv = (cam.project(mesh.vertices[seen])[0] - (scale - 1) / 2) / scale
+    v0 = bilinear_sample(img, uv)
+    keep = np.isfinite(v0) & (v0 > 0.0)
+    if keep.sum() < MIN_POINTS:
+        return None
+    uv, seen = uv[keep], seen[keep]
+    ref = []
+    for sigma in LEVELS_SIGMA_PX:
+        b = _blur(img, sigma)
+        gy, gx = np.gradient(b)
+        ref.append((bilinear_sample(b, uv), np.stack([bilinear_sample(gx, uv), bilinear_sample(gy, uv)], 1)))
+    rows = motion_rows(cam, mesh.vertices[seen], centre) / scale
+    return _View(uv, rows, ref, scale, black, float(np.median(ref[-1][0])))
+
+
+def register_probe(views: list[_View], images: list[np.ndarray]) -> tuple[np.ndarray, float, int]:
+    """(omega, tau) (6,) of one probe against the reference, the RMS residual (fraction of the
+    reference's median) and the points used.
+
+    Gauss-Newton on brightness constancy over every view's points at once (Lucas and Kanade
+    1981, with the rigid model for the flow): ``I1(uv + A theta) - I0(uv) = -grad I0 . A dtheta``,
+    coarse to fine over :data:`LEVELS_SIGMA_PX` so that shifts of a few pixels converge.
     """
-    size = ref.shape[0]
-    win = cv2.createHanningWindow((size, size), cv2.CV_32F)
-    centre = np.array([c0 + (size - 1) / 2, r0 + (size - 1) / 2])
-    (dx, dy), response = cv2.phaseCorrelate(ref, cv2.getRectSubPix(image, (size, size), tuple(centre)), win)
-    d = np.array([dx, dy])
-    gy, gx = np.gradient(ref)
-    G = np.stack([gx.ravel(), gy.ravel()], 1) * win.ravel()[:, None]
-    for _ in range(refine):
-        moved = cv2.getRectSubPix(image, (size, size), tuple(map(float, centre + d)))
-        d = d - np.linalg.lstsq(G, ((moved - ref) * win).ravel(), rcond=None)[0]
-    return d, float(response)
-
-
-def _shifts(session: Session, name: str, tiles: _CameraTiles, step: int):
-    """The tiles' shifts (T, 2) in registration pixels against the reference, and peak responses (T,)."""
-    img, _ = _grey(session.frames(name)[step], tiles.black)
-    d, w = [], []
-    for crop, (r0, c0, _) in zip(tiles.crops, tiles.boxes):
-        di, resp = register_tile(crop, img, r0, c0)
-        d.append(di)
-        w.append(resp)
-    return np.array(d), np.array(w)
-
-
-def solve_motion(rows: np.ndarray, d: np.ndarray, w: np.ndarray) -> tuple[np.ndarray, float, int]:
-    """(omega, tau) (6,), RMS residual (registration px) and tiles used, from rows (T, 2, 6) and shifts (T, 2)."""
-    use = w >= MIN_RESPONSE
     theta = np.zeros(6)
-    for _ in range(2):
-        if use.sum() < 4:
-            return np.zeros(6), float("nan"), int(use.sum())
-        sw = np.sqrt(w[use])[:, None, None]
-        A = (rows[use] * sw).reshape(-1, 6)
-        b = (d[use] * sw[:, :, 0]).reshape(-1)
-        theta = np.linalg.lstsq(A, b, rcond=None)[0]
-        res = np.linalg.norm(np.einsum("tij,j->ti", rows, theta) - d, axis=1)
-        use = use & (res <= 3.0 * max(np.median(res[use]), 0.02))
-    return theta, float(np.sqrt(np.mean(res[use] ** 2))), int(use.sum())
+    blurred = [[_blur(img, s) for s in LEVELS_SIGMA_PX] for img in images]
+    rms, n = float("nan"), 0
+    for level in range(len(LEVELS_SIGMA_PX)):
+        for _ in range(ITERATIONS):
+            J, r = [], []
+            for v, b in zip(views, blurred):
+                v0, g = v.ref[level]
+                v1 = bilinear_sample(b[level], v.uv + np.einsum("nij,j->ni", v.rows, theta))
+                ok = np.isfinite(v1) & np.all(np.isfinite(g), axis=1)
+                J.append(np.einsum("ni,nij->nj", g[ok], v.rows[ok]) / v.norm)
+                r.append((v1[ok] - v0[ok]) / v.norm)
+            J, r = np.concatenate(J), np.concatenate(r)
+            if len(r) < MIN_POINTS:
+                return np.zeros(6), float("nan"), len(r)
+            theta = theta - np.linalg.lstsq(J, r, rcond=None)[0]
+            rms, n = float(np.sqrt(np.mean(r ** 2))), len(r)
+    return theta, rms, n
 
 
 def measure_head_motion(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
@@ -268,22 +234,17 @@ def measure_head_motion(session: Session, cameras: dict[str, PinholeCamera], lev
         return None
     normals = mesh.vertex_normals() if normals is None else normals
     centre = mesh.vertices.mean(axis=0)
-    per_cam = {}
+    views, names = [], []
     for name in session.cameras:
         if name in cameras:
-            t = _camera_tiles(session, name, cameras[name], float(levels[name][0]), mesh, normals, centre,
-                              probes[0])
-            if t is not None:
-                per_cam[name] = t
-    thetas, resid, used = [np.zeros(6)], [0.0], [sum(len(t.crops) for t in per_cam.values())]
+            v = _view(session, name, cameras[name], float(levels[name][0]), mesh, normals, centre, probes[0])
+            if v is not None:
+                views.append(v)
+                names.append(name)
+    thetas, resid, used = [np.zeros(6)], [0.0], [sum(len(v.uv) for v in views)]
     for step in probes[1:]:
-        rows, d, w = [], [], []
-        for name, tiles in per_cam.items():
-            di, wi = _shifts(session, name, tiles, step)
-            rows.append(tiles.rows)
-            d.append(di)
-            w.append(wi)
-        theta, e, n = solve_motion(np.concatenate(rows), np.concatenate(d), np.concatenate(w))
+        images = [_grey(session.frames(name)[step], v.black)[0] for name, v in zip(names, views)]
+        theta, e, n = register_probe(views, images)
         thetas.append(theta)
         resid.append(e)
         used.append(n)

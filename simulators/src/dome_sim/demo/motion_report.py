@@ -23,7 +23,7 @@ from skin_model.pipeline.head_motion import rotation_matrix
 
 def _row(p: dict) -> dict:
     return {"step": p["step"], "time_s": p["time_s"], "measured_mm": p["displacement_mm"],
-            "residual_px": p["residual_px"], "tiles": p["tiles"], "true_mm": None, "error_mm": None}
+            "residual": p["residual"], "points": p["points"], "true_mm": None, "error_mm": None}
 
 
 def motion_rows(session_path: Path, derivatives: Path) -> tuple[dict | None, list[dict]]:
@@ -75,10 +75,10 @@ def motion_html(session_path: Path, derivatives: Path) -> str:
         return "-" if x is None else format(x, fmt)
     body = "".join(f"<tr><td>{r['step']}</td><td>{r['time_s']:.2f}</td><td>{mm(r['true_mm'])}</td>"
                    f"<td>{mm(r['measured_mm'])}</td><td>{mm(r['error_mm'])}</td>"
-                   f"<td>{mm(r['residual_px'])}</td><td>{r['tiles']}</td></tr>" for r in rows)
+                   f"<td>{mm(r['residual'])}</td><td>{r['points']}</td></tr>" for r in rows)
     return (f"<h2>Head motion</h2><p><b>{html.escape(doc['status'])}</b>: {html.escape(doc['text'])}. "
             f"Peak displacement over the face: true {mm(s['true_peak_mm'])} mm, measured "
             f"{mm(s['measured_peak_mm'])} mm; the measured poses put every vertex within "
             f"{mm(s['pose_error_mm'])} mm of where it was.</p>"
             "<table><tr><th>probe step</th><th>time (s)</th><th>true (mm)</th><th>measured (mm)</th>"
-            "<th>pose error (mm)</th><th>fit residual (px)</th><th>tiles</th></tr>" + body + "</table>")
+            "<th>pose error (mm)</th><th>fit residual</th><th>points</th></tr>" + body + "</table>")
