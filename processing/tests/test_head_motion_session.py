@@ -186,8 +186,9 @@ def test_compensation_measurably_reduces_the_error_of_a_moderate_motion(rig, tmp
     e_still = _albedo_error(write_lumitexels(still, *args, tmp_path / "still.zarr"), mesh)
     e_ignored = _albedo_error(write_lumitexels(session, *args, tmp_path / "ignored.zarr"), mesh)
     e_comp = _albedo_error(write_lumitexels(session, *args, tmp_path / "comp.zarr", motion=motion), mesh)
-    # measured on this scene: still ~1 %, ignored ~5 %, compensated ~1.5 % (the texture's gradient
-    # times the motion is the ignored error); half of what ignoring costs is "measurably"
+    # measured on this scene (0.60 mm peak): still 1.46 %, ignored 2.93 %, compensated 1.51 % (the
+    # texture's gradient times the motion is what ignoring adds); compensation must take back at
+    # least half of that to count as measurably better (it takes back 97 %)
     assert e_ignored > 2 * e_still
     assert e_comp - e_still < 0.5 * (e_ignored - e_still), (e_still, e_comp, e_ignored)
 
