@@ -47,3 +47,33 @@ def test_the_rig_option_reaches_the_face_scene():
         from dome_sim.rigs import provide
         with provide({"motoin": 1}):
             pass
+
+
+def test_the_report_compares_the_measured_poses_with_the_true_ones(tmp_path):
+    import json
+
+    from scipy.spatial.transform import Rotation
+
+    from dome_sim.demo.motion_report import motion_html, motion_rows, motion_summary
+    scene = small(motion_scale=2.0)
+    scene.step_times_s = {0: 0.0, 12: 1.0, 24: 2.0}
+    (tmp_path / "truth").mkdir()
+    (tmp_path / "truth" / "ground_truth.json").write_text(json.dumps({"subject": scene.truth()}, default=float))
+    scene.write_truth_files(tmp_path / "truth")
+    mo, c = scene.face.mesh.motion, np.array([1.0, -5.0, 30.0])
+    probes = []
+    for step, t in scene.step_times_s.items():       # the true pose, re-expressed about c
+        R, tr = mo.pose(t)
+        pivot = np.asarray(mo.pivot_mm)
+        probes.append({"step": step, "time_s": t, "rotvec_rad": Rotation.from_matrix(R).as_rotvec().tolist(),
+                       "t_mm": (R @ (c - pivot) + pivot + tr - c).tolist(), "displacement_mm": 0.0,
+                       "residual": 0.01, "points": 100})
+    run = tmp_path / "run"
+    run.mkdir()
+    (run / "motion.json").write_text(json.dumps({"status": "compensated", "text": "moved", "centre_mm": c.tolist(),
+                                                 "probes": probes}))
+    _, rows = motion_rows(tmp_path, run)
+    s = motion_summary(rows)
+    # the true pose written as a measurement: the comparison must find no error (float rounding)
+    assert s["pose_error_mm"] < 1e-9 and s["true_peak_mm"] > 0.1
+    assert "Head motion" in motion_html(tmp_path, run)
