@@ -57,7 +57,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
                     regions: np.ndarray | None = None, region_names: dict | None = None,
                     max_uniform_lumitexels: int = 16384, refine: bool = True, write_maps: bool = True,
                     specular_normals: str = "diffuse", stage_settings: dict | None = None,
-                    preset: dict | None = None, rename: bool = True) -> dict:
+                    preset: dict | None = None, rename: bool = True,
+                    motion: str = "compensate") -> dict:
     """Run every stage on one session; returns the summary it also writes.
 
     Parameters
@@ -95,6 +96,8 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     rename : bool, default True
         Rename ``<out>.partial`` to ``out`` when done; False leaves that to the caller, who adds
         to the run first (:func:`skin_model.pipeline.face_model_run.process_to_face_model`).
+    motion : {"compensate", "ignore"}, default "compensate"
+        The head's measured motion (:func:`skin_model.pipeline.lumitexel_stage.motion_stage`).
     """
     t_start = time.perf_counter()
     session, calib_folder, scan = open_session(session_path)
@@ -108,7 +111,7 @@ def process_session(session_path, out: Path | None = None, progress=print, *, sc
     V = len(mesh.vertices)
     labels, names = _labels(regions, region_names, V)
     store, timings["lumitexels_s"], warnings = lumitexel_stage(session, calib_folder, mesh, partial,
-                                                               chunk_vertices, progress)            # 2
+                                                               chunk_vertices, progress, motion)    # 2
     face_settings = FaceSettings(max_uniform_lumitexels, refine, specular_normals, scheduler,
                                  dict(stage_settings or {}))
     face = process_face(mesh, store, partial, labels, names, face_settings, progress)                # 3, 4
