@@ -22,8 +22,8 @@ def peak_displacement_mm(scene, seconds=25.0):
                for t in np.arange(0.0, seconds, 0.25))
 
 
-def test_the_head_moves_by_tenths_of_a_millimetre_by_default():
-    scene = small()
+def test_the_head_moves_by_tenths_of_a_millimetre_at_the_default_amplitude():
+    scene = small(motion_scale=1.0)
     assert scene.moves and "motion" in scene.effects
     # docs/simulators.md: 0.6 mm peak (0.28 mm RMS) for this seed; 0.3-1.0 mm is the head-rest range cited
     assert 0.3 < peak_displacement_mm(scene) < 1.0
@@ -32,7 +32,7 @@ def test_the_head_moves_by_tenths_of_a_millimetre_by_default():
 
 def test_the_motion_option_scales_the_amplitude_and_zero_keeps_the_head_still():
     assert not small(motion_scale=0.0).moves
-    one, three = peak_displacement_mm(small()), peak_displacement_mm(small(motion_scale=3.0))
+    one, three = peak_displacement_mm(small(motion_scale=1.0)), peak_displacement_mm(small(motion_scale=3.0))
     # rotation and translation both scale; at 0.3 degrees the motion is still linear to 1e-3
     assert three == pytest.approx(3.0 * one, rel=1e-2)
     assert "motion" in OPTIONS

@@ -59,7 +59,7 @@ class FaceScene:
     texture_px: int = 512
     grid: tuple[int, int] = (126, 161)
     effects: tuple[str, ...] = CAPTURE_EFFECTS
-    motion_scale: float = 1.0
+    motion_scale: float = 0.0      # off by default: docs/simulators.md, "Head motion"
     kind = "face"
     face: FaceSubject = field(init=False, repr=False)
 
