@@ -9,7 +9,12 @@ careless copy would, and runs the command a technician would.
 from __future__ import annotations
 
 import json
+import random
 import shutil
+import signal
+import subprocess
+import sys
+import time
 from pathlib import Path
 
 import pytest
@@ -67,3 +72,50 @@ def test_a_corrupted_ledger_line_stops_processing_with_a_sentence(day_session, t
     doc = json.loads(captured.out.strip().splitlines()[-1])
     assert code == EXIT_DATA and "cannot be processed" in doc["error"]
     assert "internal error" not in captured.err and _derivatives(session) == before
+
+
+# ---- killed runs and a second run at once (issue 25)
+
+def _dome_process(session: Path) -> subprocess.Popen:
+    return subprocess.Popen([sys.executable, "-m", "dome_host.cli", "process", str(session), "--map-size", "256"],
+                            stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
+
+
+def _results(session: Path) -> list[Path]:
+    return [p for p in (session / "derivatives").glob("*") if p.is_dir() and not p.name.endswith(".partial")]
+
+
+def test_dome_process_killed_at_random_points_leaves_nothing_taken_for_a_result(day_session, tmp_path):
+    session = _copy(day_session, tmp_path)
+    earlier = set(_results(session))                           # the demo processed the day once
+    t0 = time.monotonic()
+    first = _dome_process(session)
+    out, _ = first.communicate(timeout=1800)
+    assert first.returncode == 0, out
+    full_s = time.monotonic() - t0
+    [complete] = set(_results(session)) - earlier
+    assert (complete / "face_model" / "model.json").is_file() and (complete / "summary.json").is_file()
+    rng = random.Random(25)                                    # fixed, so a failure reproduces
+    for _ in range(2):
+        proc = _dome_process(session)
+        time.sleep(rng.uniform(0.2, 0.95) * full_s)            # somewhere in the stages
+        proc.send_signal(signal.SIGKILL)
+        proc.wait(60)
+        for result in _results(session):                       # every result is a whole run
+            assert (result / "face_model" / "model.json").is_file(), result
+    stale = list((session / "derivatives").glob("*.partial"))
+    second = _dome_process(session)
+    lock = session / "derivatives" / ".lock"
+    deadline = time.monotonic() + 600
+    while f'"pid": {second.pid}' not in (lock.read_text() if lock.exists() else ""):
+        assert time.monotonic() < deadline and second.poll() is None
+        time.sleep(0.05)
+    busy = _dome_process(session)                              # meanwhile: refused, naming the first
+    busy_out, _ = busy.communicate(timeout=600)
+    out, _ = second.communicate(timeout=1800)
+    assert second.returncode == 0, out
+    assert busy.returncode == 2 and f"pid {second.pid}" in busy_out and "did not start" in busy_out
+    if stale:                                                  # a kill after the run's .partial was made
+        assert "is a run that was stopped before it finished" in out and "started clean" in out
+    assert list((session / "derivatives").glob("*.partial")) == []
+    assert not (session / "derivatives" / ".lock").exists()
