@@ -16,12 +16,19 @@ from dome_host.bench.daemon_soak import SoakPlan, growth, soak
 pytestmark = pytest.mark.slow
 
 CAPTURES = 7
-WARMUP = 2        # the first captures import and allocate what every later one reuses
-# The bench's 50-capture run shows the growth after warm-up at a fraction of a MiB a capture
-# (docs/performance.md); the leak this guards against was a whole capture's frames each time
-# (tens of MiB at these sizes too, as every capture's rendered frames stayed referenced).  Over
-# the 5 captures after warm-up, 8 MiB in all is allowed: the allocator's arenas settle in steps
-# of a few MiB, and a leak of 2 MiB a capture or more would pass it.
+# The first two captures are warm-up: they import and allocate what every later one reuses, and
+# they grow two bounded thread pools to the size this load needs -- zarr's I/O loop's default
+# executor (asyncio_N threads, 3 -> 4 at the second capture here) and the daemon loop's default
+# executor behind asyncio.to_thread (the session validation).  Both are ThreadPoolExecutors that
+# add a worker only when none is idle, up to min(32, cores + 4), and never end one, so their size
+# settles and stays: a warm-up effect.  A thread per capture (a rig's reader, a camera, a writer
+# not joined) would still add one every capture after it and fail the equality below.
+WARMUP = 2
+# Resident memory after warm-up stays within 1-2 MiB of its value at capture 2 on this rig (49
+# captures of the bench: docs/performance.md); the leak this guards against kept one or two dead
+# simulated rigs (each ~55 MiB of scene at size_px=48, freed only by a full garbage collection)
+# and grew in 55 MiB steps.  8 MiB over the 5 later captures leaves room for the allocator's
+# arenas settling in steps of a few MiB, and is smaller than one such step.
 RSS_SPAN_MIB = 8.0
 
 
@@ -34,4 +41,7 @@ def test_a_day_of_captures_leaves_the_daemon_as_it_was(tmp_path):
     assert g["rss_max_mib"] - g["rss_first_mib"] < RSS_SPAN_MIB, rows
     assert g["fds"][1] == g["fds"][0], rows                  # every descriptor a capture opened is closed
     assert g["threads"][1] == g["threads"][0], rows          # and every thread it started has ended
-    assert result["daemon_exit"] == 0
+    # SIGINT ends it as a technician's Ctrl-C does: uvicorn shuts down, then re-raises the signal,
+    # and the CLI answers an interrupt with 130; a crash would exit 1 and log a traceback
+    assert result["daemon_exit"] == 130
+    assert "Traceback" not in (tmp_path / "daemon.log").read_text()

@@ -14,12 +14,20 @@ nothing of them (tracemalloc and the objects alive stayed flat).
 so frame-sized blocks are mapped and unmapped with their array;
 :func:`give_back` (``malloc_trim``) returns what the arenas still hold free
 after each capture.  Both do nothing where the C library is not glibc.
+
+Before the trim, :func:`give_back` runs a full garbage collection: a
+simulated rig's scene (its face textures and the renderer's shadow-map
+cache, some 50 MiB at ``size_px=48``) sits in reference cycles, which only a
+collection of the oldest generation frees, and Python runs one of those
+rarely; the ``dome daemon serve`` process kept one or two dead rigs a capture
+(+55 MiB in steps, the soak of issue 25) until it came.
 """
 
 from __future__ import annotations
 
 import ctypes
 import ctypes.util
+import gc
 
 M_MMAP_THRESHOLD = -3            # mallopt parameter (glibc malloc.h)
 MMAP_THRESHOLD_BYTES = 256 * 1024
@@ -40,6 +48,7 @@ def fix_mmap_threshold(threshold_bytes: int = MMAP_THRESHOLD_BYTES) -> bool:
 
 
 def give_back() -> bool:
-    """Return the free memory of every malloc arena to the system; False where not glibc."""
+    """Free what cycles hold, and return every malloc arena's free memory; False where not glibc."""
+    gc.collect()
     libc = _libc()
     return bool(libc is not None and libc.malloc_trim(0) is not None)
