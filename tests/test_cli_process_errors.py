@@ -101,8 +101,8 @@ def test_dome_process_killed_at_random_points_leaves_nothing_taken_for_a_result(
         time.sleep(rng.uniform(0.2, 0.95) * full_s)            # somewhere in the stages
         proc.send_signal(signal.SIGKILL)
         proc.wait(60)
-        for result in _results(session):                       # every result is a whole run
-            assert (result / "face_model" / "model.json").is_file(), result
+        for result in set(_results(session)) - earlier:        # every result of these runs is a whole run
+            assert (result / "face_model" / "model.json").is_file(), result   # (the demo's own has none)
     stale = list((session / "derivatives").glob("*.partial"))
     second = _dome_process(session)
     lock = session / "derivatives" / ".lock"
