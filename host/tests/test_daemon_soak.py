@@ -41,7 +41,8 @@ def test_a_day_of_captures_leaves_the_daemon_as_it_was(tmp_path):
     assert g["rss_max_mib"] - g["rss_first_mib"] < RSS_SPAN_MIB, rows
     assert g["fds"][1] == g["fds"][0], rows                  # every descriptor a capture opened is closed
     assert g["threads"][1] == g["threads"][0], rows          # and every thread it started has ended
-    # SIGINT ends it as a technician's Ctrl-C does: uvicorn shuts down, then re-raises the signal,
-    # and the CLI answers an interrupt with 130; a crash would exit 1 and log a traceback
-    assert result["daemon_exit"] == 130
+    # SIGINT ends it as a technician's Ctrl-C does: uvicorn shuts down, then may re-raise the signal,
+    # which the CLI answers with 130 (this test's runs) or not (the bench's 50-capture run exited 0);
+    # a crash would exit 1 and log a traceback
+    assert result["daemon_exit"] in (0, 130)
     assert "Traceback" not in (tmp_path / "daemon.log").read_text()
