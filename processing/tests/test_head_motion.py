@@ -50,3 +50,25 @@ def test_a_pose_between_probes_is_interpolated_and_held_outside_them():
     expected = Rotation.from_rotvec([0, 0, 0.001]).apply([10.0, 0, 0]) + [0.5, 0, 0]
     np.testing.assert_allclose(p[0], expected, atol=1e-9)
     np.testing.assert_allclose(m.apply(20, np.zeros((1, 3)), np.zeros((1, 3)))[0][0], [1.0, 0, 0], atol=1e-12)
+
+
+def test_a_probe_the_rigid_fit_cannot_follow_is_set_aside_and_its_pose_not_used():
+    """The demo's still head: probes at the noise floor (0.046-0.048) and one re-shot probe at 0.63
+    that read 0.54 mm of motion that was not there; its pose must not move the frames near it."""
+    from skin_model.pipeline.head_motion import HeadMotion, kept_probes
+    resid = np.array([0.0, 0.047, 0.627, 0.046, 0.069, 0.048])
+    kept = kept_probes(resid)
+    assert kept.tolist() == [True, True, False, True, True, True]
+    P = len(resid)
+    t_mm = np.zeros((P, 3))
+    t_mm[2] = [0.5, 0.0, 0.0]                                    # the outlier's spurious shift
+    motion = HeadMotion(np.arange(P, dtype=float), np.arange(P) * 10, np.zeros((P, 3)), t_mm, np.zeros(3),
+                        np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0]), resid, np.full(P, 100), kept=kept)
+    R, t = motion.pose_at(2.0)                                    # at the outlier's own time
+    np.testing.assert_allclose(t, 0.0, atol=1e-12)
+    np.testing.assert_allclose(R, np.eye(3), atol=1e-12)
+    assert motion.peak_mm == 0.0 and motion.set_aside == [20]
+    doc = motion.to_json("compensated", "x")
+    assert [p["set_aside"] for p in doc["probes"]] == [False, False, True, False, False, False]
+    # without the rule the same probes would have moved frames near step 20 by 0.5 mm
+    assert kept_probes(np.array([0.0, 0.05, 0.06])).all()

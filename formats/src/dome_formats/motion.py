@@ -23,6 +23,9 @@ PROBE_POSE = Document("probe_pose", "The head's pose at one motion probe", (
     Field("residual", "number", "RMS brightness residual after the rigid fit, as a fraction of the "
                                 "reference probe's median", nullable=True),
     Field("points", "integer", "scan vertices (summed over cameras) the pose was fitted to"),
+    Field("set_aside", "boolean", "true when the fit's residual was over 3 times the probes' median: "
+                                  "the pose is reported but not used (the poses between kept probes are)",
+          required=False),
 ))
 
 MOTION = Document("motion", f"{MOTION_FILE}: the head's measured motion (a processing run's)", (

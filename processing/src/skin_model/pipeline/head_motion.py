@@ -51,6 +51,11 @@ MIN_POINTS = 200             # fewer usable points over all cameras: no pose
 # Refused above this peak displacement over the face (mm): docs/processing.md, "Head motion",
 # gives the reasons (the trade table, the probes' 1 s spacing, visibility kept at the scan's pose).
 REFUSE_MM = 2.0
+# A probe whose rigid fit leaves more than this many times the probes' median residual is set
+# aside (its pose not used): on the demo's still head the probes sit at 0.046-0.048 of the median
+# brightness (the noise floor; 0.069 at worst) while one probe of a re-shot frame left 0.63 and
+# read 0.54 mm of motion that was not there.  A rigid motion the fit can follow leaves the floor.
+SET_ASIDE_RESIDUAL = 3.0
 
 
 def rotation_matrix(rv: np.ndarray) -> np.ndarray:
@@ -83,15 +88,28 @@ class HeadMotion:
     residual: np.ndarray
     n_points: np.ndarray
     step_times_s: dict = field(default_factory=dict)
+    kept: np.ndarray | None = None
+
+    def __post_init__(self) -> None:
+        if self.kept is None:
+            self.kept = np.ones(len(self.steps), bool)
 
     @property
     def peak_mm(self) -> float:
-        return float(np.max(self.displacement_mm)) if len(self.displacement_mm) else 0.0
+        """The largest displacement over the probes whose poses are used."""
+        d = self.displacement_mm[self.kept]
+        return float(np.max(d)) if len(d) else 0.0
+
+    @property
+    def set_aside(self) -> list[int]:
+        """The plan steps of probes whose fit left too large a residual to trust (:data:`SET_ASIDE_RESIDUAL`)."""
+        return [int(s) for s in self.steps[~self.kept]]
 
     def pose_at(self, t_s: float) -> tuple[np.ndarray, np.ndarray]:
-        """(R (3, 3), t_mm (3,)) at ``t_s``, interpolated linearly between probes (held outside them)."""
-        rv = np.array([np.interp(t_s, self.times_s, self.rotvec_rad[:, k]) for k in range(3)])
-        t = np.array([np.interp(t_s, self.times_s, self.t_mm[:, k]) for k in range(3)])
+        """(R (3, 3), t_mm (3,)) at ``t_s``, interpolated linearly between the kept probes (held outside)."""
+        k = self.kept
+        rv = np.array([np.interp(t_s, self.times_s[k], self.rotvec_rad[k, j]) for j in range(3)])
+        t = np.array([np.interp(t_s, self.times_s[k], self.t_mm[k, j]) for j in range(3)])
         return rotation_matrix(rv), t
 
     def apply(self, step: int, points_mm: np.ndarray, normals: np.ndarray):
@@ -106,9 +124,10 @@ class HeadMotion:
                 "model": "world = R(rotvec) (p - centre_mm) + centre_mm + t_mm; the scan is at probe 0",
                 "probes": [{"step": int(s), "time_s": float(t), "rotvec_rad": r.tolist(), "t_mm": tt.tolist(),
                             "displacement_mm": float(d), "residual": None if np.isnan(e) else float(e),
-                            "points": int(n)}
-                           for s, t, r, tt, d, e, n in zip(self.steps, self.times_s, self.rotvec_rad, self.t_mm,
-                                                           self.displacement_mm, self.residual, self.n_points)]}
+                            "points": int(n), "set_aside": not bool(kept)}
+                           for s, t, r, tt, d, e, n, kept in zip(self.steps, self.times_s, self.rotvec_rad,
+                                                                 self.t_mm, self.displacement_mm, self.residual,
+                                                                 self.n_points, self.kept)]}
 
 
 def step_times(session: Session) -> dict[int, float]:
@@ -226,6 +245,15 @@ def register_probe(views: list[_View], images: list[np.ndarray]) -> tuple[np.nda
     return theta, rms, n
 
 
+def kept_probes(residual: np.ndarray) -> np.ndarray:
+    """Which probes' poses to use (P,) bool: the reference (probe 0, residual 0 by definition) and
+    every probe whose residual is at most :data:`SET_ASIDE_RESIDUAL` times the others' median."""
+    kept = np.ones(len(residual), bool)
+    if len(residual) > 2:
+        kept[1:] = residual[1:] <= SET_ASIDE_RESIDUAL * float(np.median(residual[1:]))
+    return kept
+
+
 def measure_head_motion(session: Session, cameras: dict[str, PinholeCamera], levels: dict,
                         mesh: Mesh, normals: np.ndarray | None = None) -> HeadMotion | None:
     """The head's motion from the session's probe steps; None when the plan has no probes."""
@@ -252,7 +280,9 @@ def measure_head_motion(session: Session, cameras: dict[str, PinholeCamera], lev
     times = step_times(session)
     motion = HeadMotion(np.array([times[s] for s in probes]), np.array(probes), thetas[:, :3], thetas[:, 3:],
                         centre, np.zeros(len(probes)), np.array(resid), np.array(used), times)
-    for k, s in enumerate(probes):
-        moved, _ = motion.apply(s, mesh.vertices, normals)
+    motion.kept = kept_probes(np.array(resid))
+    for k, (s, th) in enumerate(zip(probes, thetas)):
+        R = rotation_matrix(th[:3])                     # each probe's own pose, kept or not
+        moved = (mesh.vertices - centre) @ R.T + centre + th[3:]
         motion.displacement_mm[k] = float(np.max(np.linalg.norm(moved - mesh.vertices, axis=1)))
     return motion

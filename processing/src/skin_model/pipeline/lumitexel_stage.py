@@ -23,12 +23,14 @@ import json
 import time
 from pathlib import Path
 
+import numpy as np
+
 from dome_formats.motion import MOTION_FILE
 from dome_formats.session import MANIFEST_FILE
 
 from skin_model.io.session import Session, SessionDataError
 from skin_model.pipeline.calibration_set import check_covers_session, open_calibration
-from skin_model.pipeline.head_motion import REFUSE_MM, measure_head_motion
+from skin_model.pipeline.head_motion import REFUSE_MM, SET_ASIDE_RESIDUAL, measure_head_motion
 from skin_model.pipeline.lumitexels import write_lumitexels
 
 MOTION_POLICIES = ("compensate", "ignore")
@@ -68,9 +70,13 @@ def motion_stage(session: Session, calib, mesh, partial: Path, policy: str = "co
                                                   "head stood still", "probes": []}
         (partial / MOTION_FILE).write_text(json.dumps(doc, indent=2))
         return None, doc["text"] + " (capture with motion probes, `dome capture run --motion-probes 12`)"
-    worst = int(motion.steps[int(motion.displacement_mm.argmax())])
+    kept = np.flatnonzero(motion.kept)
+    worst = int(motion.steps[kept[int(motion.displacement_mm[kept].argmax())]])
+    aside = motion.set_aside
     said = (f"the head moved by up to {motion.peak_mm:.2f} mm during the sequence (step {worst}, "
-            f"{motion.step_times_s[worst]:.1f} s in; {len(motion.steps)} probes)")
+            f"{motion.step_times_s[worst]:.1f} s in; {len(motion.steps)} probes"
+            + (f", {len(aside)} set aside as unfittable (steps {', '.join(map(str, aside))}: a residual over "
+               f"{SET_ASIDE_RESIDUAL:g} times the others')" if aside else "") + ")")
     if motion.peak_mm > REFUSE_MM:
         text = f"{said}, more than the {REFUSE_MM:g} mm that frame-by-frame compensation is trusted for"
         (partial / MOTION_FILE).write_text(json.dumps(motion.to_json("refused", text), indent=2))
@@ -105,7 +111,8 @@ def lumitexel_stage(session: Session, calib_folder, mesh, partial: Path, chunk_v
     if note:
         warnings = [*warnings, note]
     elif head is not None:
-        progress(f"  head motion: up to {head.peak_mm:.2f} mm over {len(head.steps)} probes; "
+        aside = f" ({len(head.set_aside)} set aside)" if head.set_aside else ""
+        progress(f"  head motion: up to {head.peak_mm:.2f} mm over {len(head.steps)} probes{aside}; "
                  "compensated frame by frame")
     for w in warnings:
         progress(f"  warning: {w}")
