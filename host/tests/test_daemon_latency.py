@@ -24,6 +24,7 @@ from dome_host.daemon.server import BackgroundServer, bind_socket
 # a single request in two, moves the median of 30 past it.
 MEDIAN_BOUND_S = 0.005
 REQUESTS = 30
+ROUNDS = 3
 
 
 def test_the_daemon_socket_hands_out_connections_with_nagle_off():
@@ -35,19 +36,33 @@ def test_the_daemon_socket_hands_out_connections_with_nagle_off():
             assert accepted.getsockopt(socket.IPPROTO_TCP, socket.TCP_NODELAY)
 
 
+def _median_s(conn: http.client.HTTPConnection, path: str) -> float:
+    took = []
+    for _ in range(REQUESTS):
+        t0 = time.perf_counter()
+        conn.request("GET", path)
+        reply = conn.getresponse()
+        reply.read()
+        took.append(time.perf_counter() - t0)
+        assert reply.status == 200 and not reply.will_close
+    return statistics.median(took)
+
+
 @pytest.mark.parametrize("path", ["/api/state", "/openapi.json", "/"])
 def test_a_small_request_answers_in_a_few_milliseconds(tmp_path, path):
+    """The median of 30 requests under 5 ms in at least one of three rounds: the stall is
+    systematic (every reply, every round), while a burst of other load on a shared 2-core machine
+    (CI beside a demo saw it once) passes in a quieter round."""
     with BackgroundServer(tmp_path / "store", None) as server:
         host, port = server.url.removeprefix("http://").rsplit(":", 1)
         conn = http.client.HTTPConnection(host, int(port), timeout=10)   # one keep-alive client
-        took = []
-        for _ in range(REQUESTS + 1):
-            t0 = time.perf_counter()
-            conn.request("GET", path)
-            reply = conn.getresponse()
-            reply.read()
-            took.append(time.perf_counter() - t0)
-            assert reply.status == 200 and not reply.will_close
+        conn.request("GET", path)                        # the first builds the OpenAPI document
+        conn.getresponse().read()
+        medians = []
+        for _ in range(ROUNDS):
+            medians.append(_median_s(conn, path))
+            if medians[-1] < MEDIAN_BOUND_S:
+                break
         conn.close()
-    median = statistics.median(took[1:])                 # the first builds the OpenAPI document
-    assert median < MEDIAN_BOUND_S, f"{path}: median {median * 1e3:.1f} ms over {REQUESTS} requests"
+    assert min(medians) < MEDIAN_BOUND_S, f"{path}: medians {[round(m * 1e3, 1) for m in medians]} ms " \
+                                         f"over {REQUESTS} requests"
